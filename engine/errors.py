@@ -1,0 +1,35 @@
+"""Errors raised by the engine.
+
+::
+
+    EngineError
+    └── InvalidParameterError   a vehicle, mission, wind or option value is out of its domain
+
+Battery depletion and divergence are *outcomes* of a simulation, reported in
+``MissionResult.outcome``; only invalid input raises.
+"""
+
+from __future__ import annotations
+
+__all__ = ["EngineError", "InvalidParameterError"]
+
+
+class EngineError(Exception):
+    """The engine could not run the request."""
+
+
+class InvalidParameterError(EngineError, ValueError):
+    """A parameter is out of its domain.
+
+    Parameters
+    ----------
+    field : str
+        Path of the offending value, e.g. ``"mass_kg"`` or ``"waypoints_ned_m[3][2]"``.
+    reason : str
+        What is wrong with it, in words a user can act on.
+    """
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason

@@ -1,0 +1,176 @@
+"""Missions as the engine sees them: waypoints in a local NED frame at the home point.
+
+File formats, geodesy and survey areas are converted to a :class:`MissionSpec` by the callers
+(``app.missions``); the engine only knows metres in NED, with z positive *down* (a waypoint 30 m
+above home has ``z = -30``).
+
+The flown route is built from the spec by :func:`build_route`:
+
+1. vertical take-off from home (0, 0, 0) to the first waypoint's altitude (paper §2.5),
+2. the waypoints in order, each reached within ``waypoint_radius_m`` (2 m in the paper), with an
+   optional hold (loiter) time at each,
+3. if ``return_to_start``: back to the point above home at the last waypoint's altitude,
+4. if ``land``: a vertical descent to the ground (z = 0) below the last point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from engine.errors import InvalidParameterError
+
+__all__ = ["ROUTE_COLUMNS", "MissionSpec", "build_route"]
+
+#: Columns of the route array handed to the kernel, one row per route point.
+#: ``speed_m_s`` is the horizontal speed limit on the leg *ending* at that point,
+#: ``hold_s`` the time to hover at the point once it is reached, ``kind`` a :data:`LEG_KINDS` code.
+ROUTE_COLUMNS = ("x_m", "y_m", "z_m", "speed_m_s", "hold_s", "kind", "source_index")
+
+#: Leg kinds recorded in the route (and so in the output's ``leg`` column).
+LEG_TAKEOFF, LEG_WAYPOINT, LEG_RETURN, LEG_LAND = 0, 1, 2, 3
+LEG_KINDS = {LEG_TAKEOFF: "takeoff", LEG_WAYPOINT: "waypoint", LEG_RETURN: "return", LEG_LAND: "land"}
+
+MAX_WAYPOINTS = 10_000
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    """A mission: waypoints to visit in a local NED frame whose origin is the home point.
+
+    Parameters
+    ----------
+    waypoints_ned_m : ndarray(float, ndim=2), shape (n, 3)
+        North, east, down coordinates (m) of the waypoints, in flight order, excluding home.
+    cruise_speed_m_s : float
+        Horizontal speed limit (m/s) on every leg without a speed of its own.
+    speeds_m_s : ndarray(float, ndim=1), shape (n,), optional
+        Horizontal speed limit for the leg ending at each waypoint (NaN: the cruise speed).
+        Mission files set these with DO_CHANGE_SPEED.
+    hold_s : ndarray(float, ndim=1), shape (n,), optional
+        Hover time (s) at each waypoint once reached (NAV_LOITER_TIME, WPL ``param1`` delay).
+    waypoint_radius_m : float
+        A waypoint counts as reached within this 3-D distance (m); 2 m in the paper.
+    lookahead_m : float
+        Distance (m) of the carrot point ahead of the vehicle along the leg.
+    takeoff : bool
+        Start on the ground at home and climb vertically to the first waypoint's altitude.
+    return_to_start : bool
+        After the last waypoint, fly back above home at the last waypoint's altitude.
+    land : bool
+        End with a vertical descent to the ground below the last point.
+    name : str
+        Free text used in reports.
+    """
+
+    waypoints_ned_m: NDArray[np.float64]
+    cruise_speed_m_s: float = 5.0
+    speeds_m_s: NDArray[np.float64] | None = None
+    hold_s: NDArray[np.float64] | None = None
+    waypoint_radius_m: float = 2.0
+    lookahead_m: float = 8.0
+    takeoff: bool = True
+    return_to_start: bool = True
+    land: bool = True
+    name: str = "mission"
+    #: Index of each waypoint in the source file (for per-item reports); defaults to 0..n-1.
+    source_indices: NDArray[np.int64] | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        wps = np.asarray(self.waypoints_ned_m, dtype=np.float64)
+        if wps.ndim != 2 or wps.shape[1] != 3:
+            raise InvalidParameterError(
+                "waypoints_ned_m", f"must have shape (n, 3), got {wps.shape}"
+            )
+        n = wps.shape[0]
+        if n == 0:
+            raise InvalidParameterError("waypoints_ned_m", "needs at least one waypoint")
+        if n > MAX_WAYPOINTS:
+            raise InvalidParameterError(
+                "waypoints_ned_m", f"has {n} waypoints, more than the limit of {MAX_WAYPOINTS}"
+            )
+        bad = np.argwhere(~np.isfinite(wps))
+        if bad.size:
+            i, j = bad[0]
+            raise InvalidParameterError(f"waypoints_ned_m[{i}][{j}]", "is not a finite number")
+        above = np.flatnonzero(wps[:, 2] > 0.0)
+        if above.size:
+            raise InvalidParameterError(
+                f"waypoints_ned_m[{above[0]}][2]",
+                "is below the ground (z is down: a waypoint 30 m up has z = -30)",
+            )
+        object.__setattr__(self, "waypoints_ned_m", wps)
+        _positive(self.cruise_speed_m_s, "cruise_speed_m_s", upper=30.0)
+        _positive(self.waypoint_radius_m, "waypoint_radius_m", upper=100.0)
+        _positive(self.lookahead_m, "lookahead_m", upper=500.0)
+        for name in ("speeds_m_s", "hold_s"):
+            values = getattr(self, name)
+            if values is None:
+                continue
+            arr = np.asarray(values, dtype=np.float64)
+            if arr.shape != (n,):
+                raise InvalidParameterError(name, f"must have shape ({n},), got {arr.shape}")
+            for i, v in enumerate(arr):
+                if name == "speeds_m_s" and np.isnan(v):
+                    continue
+                if not np.isfinite(v) or v < 0.0 or (name == "speeds_m_s" and v == 0.0):
+                    raise InvalidParameterError(f"{name}[{i}]", f"must be positive, got {v}")
+                if name == "speeds_m_s" and v > 30.0:
+                    raise InvalidParameterError(f"{name}[{i}]", f"{v} m/s is over 30 m/s")
+            object.__setattr__(self, name, arr)
+        if self.source_indices is not None:
+            idx = np.asarray(self.source_indices, dtype=np.int64)
+            if idx.shape != (n,):
+                raise InvalidParameterError("source_indices", f"must have shape ({n},)")
+            object.__setattr__(self, "source_indices", idx)
+
+
+def _positive(value: float, name: str, *, upper: float) -> None:
+    if not np.isfinite(value) or value <= 0.0:
+        raise InvalidParameterError(name, f"must be a positive number, got {value}")
+    if value > upper:
+        raise InvalidParameterError(name, f"{value} is over the limit of {upper}")
+
+
+def build_route(mission: MissionSpec) -> NDArray[np.float64]:
+    """Expand a mission into the route the kernel follows (see the module docstring).
+
+    Returns
+    -------
+    ndarray(float, ndim=2), shape (m, len(ROUTE_COLUMNS))
+        Row 0 is the start point (home on the ground, or the first waypoint when there is no
+        take-off); each following row ends one leg.
+    """
+    wps = mission.waypoints_ned_m
+    n = wps.shape[0]
+    speeds = np.full(n, mission.cruise_speed_m_s)
+    if mission.speeds_m_s is not None:
+        given = ~np.isnan(mission.speeds_m_s)
+        speeds[given] = mission.speeds_m_s[given]
+    hold = np.zeros(n) if mission.hold_s is None else mission.hold_s
+    src = np.arange(n) if mission.source_indices is None else mission.source_indices
+    rows: list[tuple[float, float, float, float, float, float, float]] = []
+    cruise = mission.cruise_speed_m_s
+    if mission.takeoff:
+        rows.append((0.0, 0.0, 0.0, cruise, 0.0, LEG_TAKEOFF, -1))
+        rows.append((0.0, 0.0, wps[0, 2], cruise, 0.0, LEG_TAKEOFF, -1))
+    for i in range(n):
+        kind = LEG_WAYPOINT if rows else LEG_TAKEOFF
+        rows.append((wps[i, 0], wps[i, 1], wps[i, 2], speeds[i], hold[i], kind, src[i]))
+    last = rows[-1]
+    if mission.return_to_start:
+        rows.append((0.0, 0.0, last[2], speeds[-1], 0.0, LEG_RETURN, -1))
+    if mission.land:
+        x, y, z = rows[-1][:3]
+        if z < 0.0:
+            rows.append((x, y, 0.0, speeds[-1], 0.0, LEG_LAND, -1))
+    # Drop consecutive duplicates (e.g. a first waypoint straight above home).
+    out = [rows[0]]
+    for row in rows[1:]:
+        if np.hypot(np.hypot(row[0] - out[-1][0], row[1] - out[-1][1]), row[2] - out[-1][2]) > 1e-9:
+            out.append(row)
+        elif row[4] > 0.0:
+            out[-1] = (*out[-1][:4], out[-1][4] + row[4], *out[-1][5:])
+    return np.array(out, dtype=np.float64)
