@@ -1,0 +1,302 @@
+"""Run a mission: validate, seed, allocate, call the kernel, unpack (the engine's facade).
+
+>>> from engine import simulate, MissionSpec, M690A
+>>> result = simulate(MissionSpec(np.array([[0.0, 0.0, -10.0]])), M690A)  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from engine.core import layout as L
+from engine.core.loop import simulate_kernel
+from engine.core.wind import dryden_filters, dryden_scales, dryden_series
+from engine.errors import InvalidParameterError
+from engine.gains import gain_table
+from engine.mission import MissionSpec, build_route
+from engine.vehicle import VehicleParams
+
+__all__ = ["OUTCOMES", "MissionResult", "SimOptions", "WindSpec", "simulate"]
+
+#: The paper's turbulence seeds for the u, v, w noise streams.
+PAPER_TURBULENCE_SEEDS = (23341, 23342, 23343)
+
+OUTCOMES = {
+    L.ST_COMPLETED: "completed",
+    L.ST_DEPLETED: "battery_depleted",
+    L.ST_DIVERGED: "diverged",
+    L.ST_TIME_LIMIT: "time_limit",
+}
+REASONS = {
+    L.RS_NONE: None,
+    L.RS_SOC: "state of charge reached 0 %",
+    L.RS_CUTOFF: "battery voltage fell to the cut-off voltage",
+    L.RS_POWER: "power demand beyond what the battery can deliver",
+    L.RS_NON_FINITE: "a state became NaN or infinite",
+    L.RS_ATTITUDE: "roll or pitch beyond 80 degrees",
+    L.RS_GROUND: "the vehicle hit the ground",
+}
+
+
+@dataclass(frozen=True)
+class WindSpec:
+    """Mean wind (Eq. 24) and Dryden turbulence (Eq. 25-31).
+
+    Parameters
+    ----------
+    speed_m_s : float
+        Mean wind speed; also taken as the wind at 20 ft that sets the turbulence intensity.
+    from_azimuth_rad : float
+        Direction the wind blows *from*, clockwise from north (0: from the north).
+    turbulence : bool
+        Add Dryden turbulence.
+    seeds : tuple of three int
+        Seeds of the u, v, w noise streams (the paper's 23341-23343 by default).
+    turbulence_airspeed_m_s : float or None
+        Airspeed V of the Dryden filters. None: mean wind speed plus the mission's cruise
+        speed, at least 1 m/s (the airspeed itself goes to 0 in hover, where the filters are
+        undefined).
+    turbulence_altitude_m : float or None
+        Height of the scale lengths. None: the mission's highest waypoint (clamped to 10 ft).
+    """
+
+    speed_m_s: float = 0.0
+    from_azimuth_rad: float = 0.0
+    turbulence: bool = False
+    seeds: tuple[int, int, int] = PAPER_TURBULENCE_SEEDS
+    turbulence_airspeed_m_s: float | None = None
+    turbulence_altitude_m: float | None = None
+    #: Step of the turbulence time grid (s); the flight kernel interpolates between samples.
+    turbulence_dt_s: float = 0.02
+
+    def __post_init__(self) -> None:
+        _finite_range("wind.speed_m_s", self.speed_m_s, 0.0, 40.0)
+        _finite_range("wind.from_azimuth_rad", self.from_azimuth_rad, -10.0, 10.0)
+        _finite_range("wind.turbulence_dt_s", self.turbulence_dt_s, 1e-3, 1.0)
+        if self.turbulence_airspeed_m_s is not None:
+            _finite_range("wind.turbulence_airspeed_m_s", self.turbulence_airspeed_m_s, 0.1, 100)
+        if self.turbulence_altitude_m is not None:
+            _finite_range("wind.turbulence_altitude_m", self.turbulence_altitude_m, 0.0, 300.0)
+        if len(self.seeds) != 3 or any(not 0 <= int(x) < 2**32 for x in self.seeds):
+            raise InvalidParameterError("wind.seeds", "needs three integers in [0, 2^32)")
+
+    def mean_ned_m_s(self) -> NDArray[np.float64]:
+        """Mean wind velocity in NED (m/s), Eq. 24."""
+        v, a = self.speed_m_s, self.from_azimuth_rad
+        return np.array([-v * math.cos(a), -v * math.sin(a), 0.0])
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Numerical options.
+
+    Parameters
+    ----------
+    dt_s : float
+        RK4 step (s); 0.001 as the paper.
+    controller_rate_hz : float or None
+        Rate of the autopilot and guidance; None: every step. Rounded to a whole number of
+        steps, and never slower than the step.
+    output_rate_hz : float
+        Rate of the output samples (10 Hz: the flight logs' rate).
+    initial_soc : float
+        State of charge at take-off, 0-1.
+    max_flight_time_s : float or None
+        Flight-time limit; None: twice the route's nominal duration plus two minutes.
+    """
+
+    dt_s: float = 0.001
+    controller_rate_hz: float | None = None
+    output_rate_hz: float = 10.0
+    initial_soc: float = 1.0
+    max_flight_time_s: float | None = None
+
+    def __post_init__(self) -> None:
+        _finite_range("options.dt_s", self.dt_s, 1e-4, 0.05)
+        if self.controller_rate_hz is not None:
+            _finite_range("options.controller_rate_hz", self.controller_rate_hz, 10.0, 10_000.0)
+        _finite_range("options.output_rate_hz", self.output_rate_hz, 0.01, 1000.0)
+        _finite_range("options.initial_soc", self.initial_soc, 0.01, 1.0)
+        if self.max_flight_time_s is not None:
+            _finite_range("options.max_flight_time_s", self.max_flight_time_s, 1.0, 86_400.0)
+
+
+@dataclass(frozen=True)
+class MissionResult:
+    """What a simulated flight gives.
+
+    ``series`` has one row per output sample and the columns :data:`SERIES_COLUMNS`.
+    """
+
+    outcome: str
+    reason: str | None
+    flight_time_s: float
+    energy_j: float
+    propulsion_energy_j: float
+    charge_ah: float
+    final_soc_pct: float
+    min_voltage_v: float
+    max_current_a: float
+    end_position_ned_m: tuple[float, float, float]
+    end_leg: int
+    airspeed_max_m_s: float
+    time_beyond_fit_s: float
+    steps: int
+    series: NDArray[np.float64] = field(repr=False)
+    route: NDArray[np.float64] = field(repr=False)
+
+    @property
+    def energy_wh(self) -> float:
+        """Energy drawn from the battery (W h)."""
+        return self.energy_j / 3600.0
+
+    def column(self, name: str) -> NDArray[np.float64]:
+        """One output column by name (see :data:`SERIES_COLUMNS`)."""
+        return self.series[:, SERIES_COLUMNS.index(name)]
+
+    def summary(self) -> dict[str, Any]:
+        """The scalar figures as a JSON-able dict."""
+        return {
+            "outcome": self.outcome,
+            "reason": self.reason,
+            "flight_time_s": self.flight_time_s,
+            "energy_j": self.energy_j,
+            "energy_wh": self.energy_wh,
+            "propulsion_energy_j": self.propulsion_energy_j,
+            "avionics_energy_j": self.energy_j - self.propulsion_energy_j,
+            "charge_ah": self.charge_ah,
+            "final_soc_pct": self.final_soc_pct,
+            "min_voltage_v": self.min_voltage_v,
+            "max_current_a": self.max_current_a,
+            "end_position_ned_m": list(self.end_position_ned_m),
+            "airspeed_max_m_s": self.airspeed_max_m_s,
+            "time_beyond_correction_fit_s": self.time_beyond_fit_s,
+        }
+
+
+SERIES_COLUMNS = L.OUT_COLUMNS
+
+
+def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None = None,
+             options: SimOptions | None = None) -> MissionResult:  # fmt: skip
+    """Fly ``mission`` with ``vehicle`` in ``wind`` and report energy, battery and trajectory.
+
+    Battery depletion, divergence and the time limit are outcomes in the result, not errors;
+    invalid input raises :class:`engine.errors.InvalidParameterError`.
+    """
+    wind = wind or WindSpec()
+    options = options or SimOptions()
+    route = build_route(mission)
+    dt = options.dt_s
+    ctrl_every = 1
+    if options.controller_rate_hz is not None:
+        ctrl_every = max(1, round(1.0 / (options.controller_rate_hz * dt)))
+    out_every = max(1, round(1.0 / (options.output_rate_hz * dt)))
+    t_max = options.max_flight_time_s or nominal_duration_s(route, vehicle) * 2.0 + 120.0
+    max_steps = math.ceil(t_max / dt)
+    turb = turbulence_ned(wind, mission, route, t_max)
+    state0 = initial_state(route, vehicle)
+    out = np.empty((max_steps // out_every + 2, L.NOUT))
+    summary = np.zeros(L.NY)
+    yaw0 = float(state0[L.S_PSI])
+    ap = vehicle.autopilot
+    accel = np.array([ap.max_accel_m_s2, ap.max_vertical_accel_m_s2,
+                      ap.max_angular_accel_rad_s2, ap.max_yaw_accel_rad_s2])  # fmt: skip
+    simulate_kernel(state0, vehicle.to_array(soc0=options.initial_soc), gain_table(vehicle),
+                    route, mission.lookahead_m, mission.waypoint_radius_m, wind.mean_ned_m_s(),
+                    turb, wind.turbulence_dt_s, yaw0, accel, dt, ctrl_every, out_every,
+                    max_steps, out, summary)  # fmt: skip
+    n_out = int(summary[L.Y_N_OUT])
+    series = out[:n_out].copy()
+    charge_ah = summary[L.Y_CHARGE] / 3600.0
+    return MissionResult(
+        outcome=OUTCOMES[int(summary[L.Y_STATUS])],
+        reason=REASONS[int(summary[L.Y_REASON])],
+        flight_time_s=float(summary[L.Y_T_END]),
+        energy_j=float(summary[L.Y_ENERGY]),
+        propulsion_energy_j=float(summary[L.Y_EPROP]),
+        charge_ah=float(charge_ah),
+        final_soc_pct=float(100.0 * (options.initial_soc - charge_ah / vehicle.battery_capacity_ah)),
+        min_voltage_v=float(summary[L.Y_VMIN]),
+        max_current_a=float(summary[L.Y_IMAX]),
+        end_position_ned_m=(
+            float(summary[L.Y_EVENT_X]), float(summary[L.Y_EVENT_Y]), float(summary[L.Y_EVENT_Z]),
+        ),  # fmt: skip
+        end_leg=int(summary[L.Y_LEG]),
+        airspeed_max_m_s=float(summary[L.Y_AIRSPEED_MAX]),
+        time_beyond_fit_s=float(summary[L.Y_T_CLAMPED]),
+        steps=int(summary[L.Y_STEPS]),
+        series=series,
+        route=route,
+    )
+
+
+def nominal_duration_s(route: NDArray[np.float64], vehicle: VehicleParams) -> float:
+    """Route time (s) at the leg speeds and vertical limits, with holds, ignoring wind."""
+    ap = vehicle.autopilot
+    total = float(route[:, L.R_HOLD].sum())
+    for k in range(1, route.shape[0]):
+        d = route[k, :3] - route[k - 1, :3]
+        horizontal = math.hypot(d[0], d[1]) / route[k, L.R_SPEED]
+        vertical = abs(d[2]) / (ap.max_climb_m_s if d[2] < 0 else ap.max_descent_m_s)
+        total += max(horizontal, vertical)
+    return total
+
+
+def initial_state(route: NDArray[np.float64], vehicle: VehicleParams) -> NDArray[np.float64]:
+    """At rest at the route's start, rotors at hover speed, facing the first horizontal leg."""
+    s = np.zeros(L.NX)
+    s[L.S_X : L.S_Z + 1] = route[0, :3]
+    s[L.S_OMEGA : L.S_OMEGA + 4] = vehicle.hover_rotor_speed_rad_s()
+    for k in range(1, route.shape[0]):
+        dx, dy = route[k, 0] - route[0, 0], route[k, 1] - route[0, 1]
+        if math.hypot(dx, dy) > 1e-6:
+            s[L.S_PSI] = math.atan2(dy, dx)
+            break
+    return s
+
+
+def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float64],
+                   duration_s: float) -> NDArray[np.float64]:  # fmt: skip
+    """Seeded Dryden turbulence in NED on the grid ``k * wind.turbulence_dt_s`` (m/s).
+
+    The longitudinal component lies along the mean wind (north when there is none), the lateral
+    one 90° to its right, the vertical one down. Returns an empty array without turbulence.
+    """
+    if not wind.turbulence or wind.speed_m_s <= 0.0:
+        return np.zeros((0, 3))
+    altitude = wind.turbulence_altitude_m
+    if altitude is None:
+        altitude = float(-route[:, L.R_Z].min())
+    airspeed = wind.turbulence_airspeed_m_s
+    if airspeed is None:
+        airspeed = max(wind.speed_m_s + mission.cruise_speed_m_s, 1.0)
+    lengths, sigmas = dryden_scales(altitude, wind.speed_m_s)
+    ad, ld, c, l0 = dryden_filters(lengths, sigmas, airspeed, wind.turbulence_dt_s)
+    n = math.ceil(duration_s / wind.turbulence_dt_s) + 2
+    noise = np.stack([np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in wind.seeds])
+    body = np.empty((n, 3))
+    dryden_series(ad, ld, c, l0, noise, body)
+    chi = wind.from_azimuth_rad + math.pi  # the direction the wind blows towards
+    cc, sc = math.cos(chi), math.sin(chi)
+    ned = np.empty_like(body)
+    ned[:, 0] = cc * body[:, 0] - sc * body[:, 1]
+    ned[:, 1] = sc * body[:, 0] + cc * body[:, 1]
+    ned[:, 2] = body[:, 2]
+    return ned
+
+
+def _finite_range(name: str, value: float, lo: float, hi: float) -> None:
+    if not isinstance(value, int | float) or not math.isfinite(value):
+        raise InvalidParameterError(name, f"must be a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise InvalidParameterError(name, f"must be between {lo:g} and {hi:g}, got {value:g}")
+
+
+#: Fast mode: the step at which the energy stays within 0.05 % of dt = 1 ms (benchmark).
+FAST_OPTIONS = SimOptions(dt_s=0.01)

@@ -1,0 +1,71 @@
+"""Lookahead waypoint follower (the paper's "Waypoint Follower" block of the UAV Toolbox).
+
+The guidance state is a small float array ``gs``:
+
+=====  ====================================================================
+index  meaning
+=====  ====================================================================
+0      index of the route point the active leg ends at (1 .. m-1)
+1      time spent holding at that point (s), -1 while not yet reached
+2      commanded yaw (rad), kept when the carrot is straight above or below
+3      1.0 once the last route point was reached
+=====  ====================================================================
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from engine._jit import njit
+from engine.core import layout as L
+
+G_LEG, G_HOLD, G_YAW, G_DONE = 0, 1, 2, 3
+NGS = 4
+
+#: Radius (m) within which the final landing point counts as reached (touch-down).
+LANDING_RADIUS_M = 0.3
+
+
+@njit
+def carrot(route: np.ndarray, k: int, x: float, y: float, z: float,
+           lookahead_m: float) -> tuple[float, float, float]:  # fmt: skip
+    """Carrot point on the leg ``route[k-1] -> route[k]``, ``lookahead_m`` ahead of the vehicle.
+
+    The vehicle's position is projected on the leg; the carrot lies ``lookahead_m`` further
+    along it, never beyond the leg's end point.
+    """
+    ax, ay, az = route[k - 1, L.R_X], route[k - 1, L.R_Y], route[k - 1, L.R_Z]
+    dx, dy, dz = route[k, L.R_X] - ax, route[k, L.R_Y] - ay, route[k, L.R_Z] - az
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if length < 1e-9:
+        return route[k, L.R_X], route[k, L.R_Y], route[k, L.R_Z]
+    inv = 1.0 / length
+    along = ((x - ax) * dx + (y - ay) * dy + (z - az) * dz) * inv
+    t = min(max(along, 0.0) + lookahead_m, length) * inv
+    return ax + t * dx, ay + t * dy, az + t * dz
+
+
+@njit
+def advance(route: np.ndarray, gs: np.ndarray, x: float, y: float, z: float, radius_m: float,
+            dt_s: float) -> None:  # fmt: skip
+    """Switch to the next leg when the active point is reached (and its hold time has passed)."""
+    k = int(gs[G_LEG])
+    m = route.shape[0]
+    last = k == m - 1
+    radius = LANDING_RADIUS_M if (last and route[k, L.R_KIND] == 3) else radius_m
+    ex, ey, ez = route[k, L.R_X] - x, route[k, L.R_Y] - y, route[k, L.R_Z] - z
+    if gs[G_HOLD] < 0.0:
+        if ex * ex + ey * ey + ez * ez > radius * radius:
+            return
+        gs[G_HOLD] = 0.0
+    else:
+        gs[G_HOLD] += dt_s
+    if gs[G_HOLD] + 1e-12 < route[k, L.R_HOLD]:
+        return
+    if last:
+        gs[G_DONE] = 1.0
+        return
+    gs[G_LEG] = k + 1
+    gs[G_HOLD] = -1.0

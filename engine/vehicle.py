@@ -1,0 +1,294 @@
+"""Vehicle parameters: a validated, frozen set with SI units in the names.
+
+:class:`VehicleParams` holds everything the model needs about one quadrotor; ``to_array`` packs
+it into the kernel's parameter vector (layout ``engine.core.layout.V_*``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from engine.core import layout as L
+from engine.errors import InvalidParameterError
+
+__all__ = ["AutopilotParams", "VehicleParams"]
+
+RAD_S_PER_RPM = 2.0 * math.pi / 60.0
+
+#: Motor + ESC efficiency polynomial of the M690A, a0..a5 with the rotor speed in rpm
+#: (Eq. 57; the paper prints the constant term as a second "a1").
+M690A_EFFICIENCY = (-6.304e-3, 4.759e-4, 3.328e-8, -5.824e-11, 1.173e-14, -7.349e-19)
+
+
+@dataclass(frozen=True)
+class AutopilotParams:
+    """Autopilot limits and how its gains are chosen.
+
+    Parameters
+    ----------
+    gains : {"derived", "paper"}
+        ``"derived"`` (default): gains computed from the vehicle so every loop has a set
+        bandwidth and damping (see ``engine.gains.derive_gains``). ``"paper"``: the gains printed in
+        the paper (Eq. 35-50), used as printed, with rotor speeds in rad/s.
+    rate_bandwidth_rad_s : float or None
+        Crossover of the roll/pitch/yaw rate loops; None: ``0.5 / motor_time_constant_s``.
+    max_tilt_rad, max_yaw_rate_rad_s, max_rate_rad_s : float
+        Limits on the commanded roll and pitch, yaw rate, and roll and pitch rate.
+    max_climb_m_s, max_descent_m_s : float
+        Vertical speed limits (the paper flew 2 and 2.4 m/s).
+    max_accel_m_s2, max_vertical_accel_m_s2 : float
+        Slew limits of the commanded horizontal and vertical velocity; estimates taken from
+        ArduCopter's defaults WPNAV_ACCEL = 250 cm/s² and WPNAV_ACCEL_Z = 100 cm/s².
+    max_angular_accel_rad_s2, max_yaw_accel_rad_s2 : float
+        Slew limits of the commanded roll/pitch rate and yaw rate (ArduCopter's
+        ATC_ACCEL_R_MAX/ATC_ACCEL_P_MAX and ATC_ACCEL_Y_MAX); estimates for a 5 kg quadrotor
+        with 18-inch propellers, whose tuned values are well below the small-copter defaults.
+    """
+
+    gains: Literal["derived", "paper"] = "derived"
+    rate_bandwidth_rad_s: float | None = None
+    max_tilt_rad: float = math.radians(15.0)
+    max_yaw_rate_rad_s: float = math.radians(90.0)
+    max_rate_rad_s: float = math.radians(120.0)
+    max_climb_m_s: float = 2.0
+    max_descent_m_s: float = 2.4
+    max_accel_m_s2: float = 2.5
+    max_vertical_accel_m_s2: float = 1.0
+    max_angular_accel_rad_s2: float = 6.0
+    max_yaw_accel_rad_s2: float = 1.5
+
+    def __post_init__(self) -> None:
+        if self.gains not in ("derived", "paper"):
+            raise InvalidParameterError("autopilot.gains", "must be 'derived' or 'paper'")
+        if self.rate_bandwidth_rad_s is not None:
+            _check_range("autopilot.rate_bandwidth_rad_s", self.rate_bandwidth_rad_s, 0.5, 100.0)
+        _check_range("autopilot.max_tilt_rad", self.max_tilt_rad, 0.01, math.radians(60))
+        _check_range("autopilot.max_yaw_rate_rad_s", self.max_yaw_rate_rad_s, 0.01, 10.0)
+        _check_range("autopilot.max_rate_rad_s", self.max_rate_rad_s, 0.05, 20.0)
+        _check_range("autopilot.max_climb_m_s", self.max_climb_m_s, 0.1, 20.0)
+        _check_range("autopilot.max_descent_m_s", self.max_descent_m_s, 0.1, 20.0)
+        _check_range("autopilot.max_accel_m_s2", self.max_accel_m_s2, 0.1, 20.0)
+        _check_range("autopilot.max_vertical_accel_m_s2", self.max_vertical_accel_m_s2, 0.1, 20.0)
+        _check_range("autopilot.max_angular_accel_rad_s2", self.max_angular_accel_rad_s2, 0.1, 100)
+        _check_range("autopilot.max_yaw_accel_rad_s2", self.max_yaw_accel_rad_s2, 0.05, 100)
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """A quadrotor in X configuration (Jacewicz et al. 2022, §2.2-2.7).
+
+    Rotor 1 front-right and 3 rear-left spin counter-clockwise seen from above, 2 rear-right
+    and 4 front-left clockwise. Values are SI; rotor speeds are given in rpm as datasheets do.
+    Defaults are those of the M690A preset (``engine.presets.M690A``), where the sources and
+    estimates are documented.
+    """
+
+    name: str = "custom"
+    mass_kg: float = 4.689
+    ixx_kg_m2: float = 0.090
+    iyy_kg_m2: float = 0.090
+    izz_kg_m2: float = 0.160
+    ixy_kg_m2: float = 0.0
+    ixz_kg_m2: float = 0.0
+    iyz_kg_m2: float = 0.0
+    arm_length_m: float = 0.345
+    rotor_z_m: float = -0.05
+    rotor_radius_m: float = 0.2286
+    thrust_coefficient: float = 0.0073
+    torque_coefficient: float = 7.5e-4
+    air_density_kg_m3: float = 1.225
+    gravity_m_s2: float = 9.80665
+    motor_time_constant_s: float = 0.05
+    rotor_speed_min_rpm: float = 1200.0
+    rotor_speed_max_rpm: float = 6000.0
+    rotor_inertia_kg_m2: float = 6e-4
+    viscous_loss_n_m_s: float = 1e-5
+    motor_torque_constant_n_m_a: float = 0.0239
+    efficiency_coefficients: tuple[float, ...] = M690A_EFFICIENCY
+    efficiency_floor: float = 0.05
+    avionics_power_w: float = 20.0
+    fuselage_area_m2: float = 0.08
+    fuselage_length_m: float = 0.69
+    fuselage_drag_coefficient: float = 1.0
+    fuselage_moment_coefficients: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotor_corrections: bool = True
+    correction_max_airspeed_m_s: float = 14.0
+    regenerative_braking: bool = False
+    battery_e0_v: float = 16.8
+    battery_k_v_ah: float = 0.038603
+    battery_capacity_ah: float = 29.7
+    battery_a_v: float = 0.2468
+    battery_b_per_ah: float = 30.0
+    battery_resistance_ohm: float = 0.025
+    battery_filter_time_constant_s: float = 30.0
+    battery_cutoff_v: float = 12.0
+    autopilot: AutopilotParams = field(default_factory=AutopilotParams)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float | int) and not isinstance(value, bool):
+                if not math.isfinite(value):
+                    raise InvalidParameterError(f.name, f"must be a finite number, got {value}")
+        for name in ("efficiency_coefficients", "fuselage_moment_coefficients"):
+            for i, value in enumerate(getattr(self, name)):
+                if not math.isfinite(value):
+                    raise InvalidParameterError(f"{name}[{i}]", "must be a finite number")
+        if len(self.efficiency_coefficients) != 6:
+            raise InvalidParameterError("efficiency_coefficients", "needs six values a0..a5")
+        for name, lo, hi in _BOUNDS:
+            _check_range(name, getattr(self, name), lo, hi)
+        self._check_consistency()
+
+    def _check_consistency(self) -> None:
+        inertia = self.inertia_tensor()
+        if np.any(np.linalg.eigvalsh(inertia) <= 0.0):
+            raise InvalidParameterError("ixx_kg_m2", "the inertia tensor is not positive definite")
+        if self.rotor_speed_min_rpm >= self.rotor_speed_max_rpm:
+            raise InvalidParameterError(
+                "rotor_speed_min_rpm", "must be below rotor_speed_max_rpm"
+            )
+        hover = self.hover_rotor_speed_rad_s() / RAD_S_PER_RPM
+        if hover > 0.9 * self.rotor_speed_max_rpm:
+            raise InvalidParameterError(
+                "mass_kg",
+                f"the rotors would need {hover:.0f} rpm to hover, beyond 90 % of "
+                f"rotor_speed_max_rpm ({self.rotor_speed_max_rpm:.0f}): the vehicle cannot fly",
+            )
+        if hover < 1.1 * self.rotor_speed_min_rpm:
+            raise InvalidParameterError(
+                "rotor_speed_min_rpm", f"must be well below the hover speed of {hover:.0f} rpm"
+            )
+        if self.battery_cutoff_v >= self.battery_e0_v:
+            raise InvalidParameterError("battery_cutoff_v", "must be below battery_e0_v")
+
+    # --- derived quantities ----------------------------------------------------------------
+    def inertia_tensor(self) -> NDArray[np.float64]:
+        """Inertia tensor J (kg m²) with the products of inertia, as in Eq. 6."""
+        return np.array([
+            [self.ixx_kg_m2, -self.ixy_kg_m2, -self.ixz_kg_m2],
+            [-self.ixy_kg_m2, self.iyy_kg_m2, -self.iyz_kg_m2],
+            [-self.ixz_kg_m2, -self.iyz_kg_m2, self.izz_kg_m2],
+        ])  # fmt: skip
+
+    def thrust_constant_n_s2(self) -> float:
+        """c_T with T = c_T Ω² (Eq. 18): ρ S_p R_p² k_f = ρ π R_p⁴ k_f."""
+        r = self.rotor_radius_m
+        return self.air_density_kg_m3 * math.pi * r**4 * self.thrust_coefficient
+
+    def torque_constant_n_m_s2(self) -> float:
+        """c_M with M = c_M Ω² (Eq. 19): ρ π R_p⁵ k_m."""
+        r = self.rotor_radius_m
+        return self.air_density_kg_m3 * math.pi * r**5 * self.torque_coefficient
+
+    def hover_rotor_speed_rad_s(self) -> float:
+        """Rotor speed (rad/s) at which four rotors carry the weight in still air."""
+        return math.sqrt(self.mass_kg * self.gravity_m_s2 / (4.0 * self.thrust_constant_n_s2()))
+
+    def to_array(self, *, soc0: float = 1.0) -> NDArray[np.float64]:
+        """Pack into the kernel's parameter vector, the pack starting at ``soc0`` (0-1)."""
+        vp = np.zeros(L.NV)
+        vp[L.V_MASS], vp[L.V_G] = self.mass_kg, self.gravity_m_s2
+        vp[L.V_IXX], vp[L.V_IYY], vp[L.V_IZZ] = self.ixx_kg_m2, self.iyy_kg_m2, self.izz_kg_m2
+        vp[L.V_IXY], vp[L.V_IXZ], vp[L.V_IYZ] = self.ixy_kg_m2, self.ixz_kg_m2, self.iyz_kg_m2
+        vp[L.V_JINV : L.V_JINV + 9] = np.linalg.inv(self.inertia_tensor()).ravel()
+        vp[L.V_CT], vp[L.V_CM] = self.thrust_constant_n_s2(), self.torque_constant_n_m_s2()
+        vp[L.V_ARM], vp[L.V_ZR] = self.arm_length_m / math.sqrt(2.0), self.rotor_z_m
+        vp[L.V_TE] = self.motor_time_constant_s
+        vp[L.V_OMEGA_MIN] = self.rotor_speed_min_rpm * RAD_S_PER_RPM
+        vp[L.V_OMEGA_MAX] = self.rotor_speed_max_rpm * RAD_S_PER_RPM
+        vp[L.V_IZP], vp[L.V_DV] = self.rotor_inertia_kg_m2, self.viscous_loss_n_m_s
+        vp[L.V_KT] = self.motor_torque_constant_n_m_a
+        vp[L.V_EFF : L.V_EFF + 6] = self.efficiency_coefficients
+        vp[L.V_EFF_FLOOR], vp[L.V_P_AVIONICS] = self.efficiency_floor, self.avionics_power_w
+        vp[L.V_S_FUS], vp[L.V_D_FUS] = self.fuselage_area_m2, self.fuselage_length_m
+        vp[L.V_CD_FUS] = self.fuselage_drag_coefficient
+        vp[L.V_CL_FUS : L.V_CN_FUS + 1] = self.fuselage_moment_coefficients
+        vp[L.V_RHO] = self.air_density_kg_m3
+        vp[L.V_E0], vp[L.V_KPOL], vp[L.V_QAH] = (
+            self.battery_e0_v, self.battery_k_v_ah, self.battery_capacity_ah,
+        )  # fmt: skip
+        vp[L.V_AEXP], vp[L.V_BEXP] = self.battery_a_v, self.battery_b_per_ah
+        vp[L.V_RBAT] = self.battery_resistance_ohm
+        vp[L.V_TAU_IFILT] = self.battery_filter_time_constant_s
+        vp[L.V_CUTOFF_V] = self.battery_cutoff_v
+        vp[L.V_IT0_AH] = (1.0 - soc0) * self.battery_capacity_ah
+        vp[L.V_CORR_VMAX] = self.correction_max_airspeed_m_s
+        vp[L.V_CORR_ON] = 1.0 if self.rotor_corrections else 0.0
+        vp[L.V_REGEN] = 1.0 if self.regenerative_braking else 0.0
+        vp[L.V_OMEGA_HOVER] = self.hover_rotor_speed_rad_s()
+        return vp
+
+    def with_changes(self, **changes: Any) -> VehicleParams:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able mapping of every field."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> VehicleParams:
+        """Build from :meth:`to_dict` output (unknown keys are refused, naming the key)."""
+        known = {f.name for f in fields(cls)}
+        for key in data:
+            if key not in known:
+                raise InvalidParameterError(key, "is not a vehicle parameter")
+        values = dict(data)
+        if isinstance(values.get("autopilot"), dict):
+            values["autopilot"] = AutopilotParams(**values["autopilot"])
+        for key in ("efficiency_coefficients", "fuselage_moment_coefficients"):
+            if key in values:
+                values[key] = tuple(float(x) for x in values[key])
+        return cls(**values)
+
+
+def _check_range(name: str, value: float, lo: float, hi: float) -> None:
+    if not math.isfinite(value):
+        raise InvalidParameterError(name, f"must be a finite number, got {value}")
+    if not lo <= value <= hi:
+        raise InvalidParameterError(name, f"must be between {lo:g} and {hi:g}, got {value:g}")
+
+
+#: Physically sensible ranges; a value outside is refused with the field's name.
+_BOUNDS = (
+    ("mass_kg", 0.05, 200.0),
+    ("ixx_kg_m2", 1e-6, 100.0),
+    ("iyy_kg_m2", 1e-6, 100.0),
+    ("izz_kg_m2", 1e-6, 100.0),
+    ("ixy_kg_m2", -100.0, 100.0),
+    ("ixz_kg_m2", -100.0, 100.0),
+    ("iyz_kg_m2", -100.0, 100.0),
+    ("arm_length_m", 0.02, 5.0),
+    ("rotor_z_m", -1.0, 1.0),
+    ("rotor_radius_m", 0.01, 2.0),
+    ("thrust_coefficient", 1e-5, 1.0),
+    ("torque_coefficient", 1e-7, 1.0),
+    ("air_density_kg_m3", 0.3, 1.5),
+    ("gravity_m_s2", 9.0, 10.5),
+    ("motor_time_constant_s", 0.005, 1.0),
+    ("rotor_speed_min_rpm", 0.0, 1e5),
+    ("rotor_speed_max_rpm", 100.0, 1e5),
+    ("rotor_inertia_kg_m2", 0.0, 1.0),
+    ("viscous_loss_n_m_s", 0.0, 1.0),
+    ("motor_torque_constant_n_m_a", 1e-4, 10.0),
+    ("efficiency_floor", 0.01, 1.0),
+    ("avionics_power_w", 0.0, 5000.0),
+    ("fuselage_area_m2", 0.0, 10.0),
+    ("fuselage_length_m", 0.0, 10.0),
+    ("fuselage_drag_coefficient", 0.0, 5.0),
+    ("correction_max_airspeed_m_s", 0.0, 50.0),
+    ("battery_e0_v", 1.0, 1000.0),
+    ("battery_k_v_ah", 0.0, 10.0),
+    ("battery_capacity_ah", 0.01, 1000.0),
+    ("battery_a_v", 0.0, 100.0),
+    ("battery_b_per_ah", 0.0, 1e4),
+    ("battery_resistance_ohm", 0.0, 10.0),
+    ("battery_filter_time_constant_s", 0.1, 1e4),
+    ("battery_cutoff_v", 0.0, 1000.0),
+)
