@@ -1,0 +1,307 @@
+"""Build a `FlightLog` from DataFlash column tables (pure: no pymavlink here)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from app.flightlogs import analysis, series
+from app.flightlogs.analysis import BoolArray
+from app.flightlogs.flightlog import (
+    ArmSession,
+    BatterySeries,
+    CtunSeries,
+    EnergySummary,
+    FlightLog,
+    FloatArray,
+    Home,
+    LogMetadata,
+    MissionItem,
+    ModeChange,
+    TimeGap,
+)
+from app.flightlogs.raw import RawLog
+
+#: Event-like messages, left out of gap detection (logged even when logging pauses).
+EVENT_TYPES = frozenset({"PARM", "MSG", "MODE", "EV", "ARM", "CMD", "ORGN", "VER"})
+#: EV ids (AP_Logger LogEvent): ARMED, DISARMED.
+EV_ARMED, EV_DISARMED = 10, 11
+_FIRMWARE_RE = re.compile(r"^(Ardu\w+|APM:\w+|Blimp|AntennaTracker)\s+V?\d")
+_VEHICLES = (("Copter", "copter"), ("Plane", "plane"), ("Rover", "rover"), ("Sub", "sub"),
+             ("Blimp", "blimp"), ("Tracker", "tracker"))  # fmt: skip
+_FRAME_CLASS = {1: "QUAD", 2: "HEXA", 3: "OCTA", 4: "OCTAQUAD", 5: "Y6", 6: "HELI", 7: "TRI",
+                8: "SINGLE", 9: "COAX", 10: "BICOPTER", 12: "DODECAHEXA", 14: "DECA"}  # fmt: skip
+_FRAME_TYPE = {0: "PLUS", 1: "X", 2: "V", 3: "H", 4: "V_TAIL", 5: "A_TAIL", 10: "Y6B",
+               11: "Y6F", 12: "BF_X", 13: "DJI_X", 14: "CW_X", 15: "I"}  # fmt: skip
+
+
+def build_flightlog(raw: RawLog) -> FlightLog:
+    """Turn raw tables into a `FlightLog`.
+
+    Parameters
+    ----------
+    raw : RawLog
+        Tables in the DataFlash vocabulary.
+
+    Returns
+    -------
+    FlightLog
+        Series, sessions with their flight windows, energy and metadata.
+    """
+    params = parameters(raw)
+    monitor = params.get("BATT_MONITOR")
+    battery = series.battery_series(raw, None if monitor is None else int(monitor))
+    ctun = series.ctun_series(raw)
+    home = find_home(raw)
+    gps = series.gps_series(raw)
+    sessions = _sessions(raw, battery, ctun)
+    return FlightLog(
+        metadata=_metadata(raw, params, home),
+        sessions=sessions,
+        energy=_energy(battery, sessions),
+        battery=battery,
+        gps=gps,
+        position=series.position_series(raw, gps, home),
+        ekf=series.ekf_series(raw),
+        attitude=series.attitude_series(raw),
+        rates=series.rate_series(raw),
+        wind=series.wind_series(raw),
+        escs=series.esc_series(raw),
+        ctun=ctun,
+        rcou=series.rcou_series(raw),
+        mission=mission_items(raw),
+        modes=mode_changes(raw),
+    )
+
+
+def parameters(raw: RawLog) -> dict[str, float]:
+    """Return the last logged value of every parameter (PARM)."""
+    t = raw.table("PARM")
+    if t is None or not t.has("Name", "Value"):
+        return {}
+    return dict(zip(t.text("Name"), (float(v) for v in t.num("Value")), strict=True))
+
+
+def _all_times(raw: RawLog, periodic_only: bool = False) -> FloatArray:
+    parts = [t.time_s for n, t in raw.tables.items() if not (periodic_only and n in EVENT_TYPES)]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def arm_events(raw: RawLog) -> list[tuple[float, bool]]:
+    """Return ``(time_s, armed)`` from EV (ARMED/DISARMED) and ARM messages."""
+    events: list[tuple[float, bool]] = []
+    ev = raw.table("EV")
+    if ev is not None and ev.has("Id"):
+        ids = ev.num("Id")
+        events += [(float(t), bool(i == EV_ARMED)) for t, i in zip(ev.time_s, ids, strict=True)
+                   if i in (EV_ARMED, EV_DISARMED)]  # fmt: skip
+    arm = raw.table("ARM")
+    if arm is not None and arm.has("ArmState"):
+        states = arm.num("ArmState")
+        events += [(float(t), bool(s)) for t, s in zip(arm.time_s, states, strict=True)]
+    return events
+
+
+def _activity(
+    battery: BatterySeries | None, ctun: CtunSeries | None
+) -> tuple[FloatArray, BoolArray] | None:
+    """Motor activity: CTUN throttle out, else battery current."""
+    if ctun is not None and np.any(np.isfinite(ctun.throttle_out)):
+        return ctun.time_s, analysis.active_from_throttle(ctun.throttle_out)
+    if battery is not None:
+        return battery.time_s, analysis.active_from_current(battery.current_a)
+    return None
+
+
+def _sessions(
+    raw: RawLog, battery: BatterySeries | None, ctun: CtunSeries | None
+) -> tuple[ArmSession, ...]:
+    times = _all_times(raw)
+    if times.size == 0 or not np.any(np.isfinite(times)):
+        return ()
+    start, end = float(np.nanmin(times)), float(np.nanmax(times))
+    activity = _activity(battery, ctun)
+    spans = analysis.arm_sessions(arm_events(raw), start, end)
+    if not spans and activity is not None and np.any(activity[1]):
+        spans = [analysis.SessionSpan(start, end, "activity", "activity")]
+    out = []
+    for span in spans:
+        window = None if activity is None else analysis.flight_window(*activity, *span[:2])
+        energy = None
+        if battery is not None and window is not None:
+            energy = analysis.integrate_power(
+                battery.time_s, battery.voltage_v, battery.current_a, *window
+            ).energy_j
+        elif battery is not None:
+            energy = 0.0
+        fs, fe = window if window is not None else (None, None)
+        out.append(ArmSession(*span, flight_start_s=fs, flight_end_s=fe, energy_j=energy))
+    return tuple(out)
+
+
+def _last_finite(values: FloatArray | None, scale: float = 1.0) -> float | None:
+    if values is None:
+        return None
+    finite = values[np.isfinite(values)]
+    return float(finite[-1]) * scale if finite.size else None
+
+
+def _energy(battery: BatterySeries | None, sessions: tuple[ArmSession, ...]) -> EnergySummary:
+    if battery is None:
+        return EnergySummary()
+    whole = analysis.integrate_power(battery.time_s, battery.voltage_v, battery.current_a)
+    if whole.energy_j is None:
+        return EnergySummary(nan_samples=whole.nan_samples)
+    windows = [(s.flight_start_s, s.flight_end_s) for s in sessions if s.flight_start_s is not None]
+    flown = [
+        analysis.integrate_power(battery.time_s, battery.voltage_v, battery.current_a, a, b)
+        for a, b in windows
+        if b is not None
+    ]
+    charge_as = whole.charge_as or 0.0
+    return EnergySummary(
+        measured_energy_j=math.fsum(f.energy_j or 0.0 for f in flown),
+        measured_charge_ah=math.fsum(f.charge_as or 0.0 for f in flown) / 3600.0,
+        log_energy_j=whole.energy_j,
+        log_charge_ah=charge_as / 3600.0,
+        logged_energy_wh=_last_finite(battery.consumed_wh),
+        logged_charge_ah=_last_finite(battery.consumed_ah),
+        nan_samples=whole.nan_samples,
+    )
+
+
+_HOME_ORDER = ("ORGN", "CMD", "GPS", "ORGN_ekf")
+
+
+_Candidate = tuple[FloatArray, FloatArray, FloatArray, BoolArray]
+
+
+def _home_candidates(raw: RawLog) -> dict[str, _Candidate]:
+    out: dict[str, _Candidate] = {}
+    orgn, cmd, gps = raw.table("ORGN"), raw.table("CMD"), series.gps_series(raw)
+    if orgn is not None and orgn.has("Type", "Lat", "Lng", "Alt"):
+        typ, lat, lon, alt = (orgn.num(c) for c in ("Type", "Lat", "Lng", "Alt"))
+        out["ORGN"] = (lat, lon, alt, typ == 1)
+        out["ORGN_ekf"] = (lat, lon, alt, typ == 0)
+    if cmd is not None and cmd.has("CNum", "Lat", "Lng", "Alt"):
+        num, lat, lon, alt = (cmd.num(c) for c in ("CNum", "Lat", "Lng", "Alt"))
+        out["CMD"] = (lat, lon, alt, num == 0)
+    if gps is not None:
+        out["GPS"] = (gps.lat_deg, gps.lon_deg, gps.alt_m, gps.fix_type >= 3)
+    return out
+
+
+def find_home(raw: RawLog) -> Home | None:
+    """Return home: ORGN home, mission item 0, first 3D GPS fix, else the EKF origin."""
+    candidates = _home_candidates(raw)
+    for source in _HOME_ORDER:
+        if source not in candidates:
+            continue
+        lat, lon, alt, sel = candidates[source]
+        ok = np.flatnonzero(sel & (lat != 0) & (lon != 0) & np.isfinite(lat) & np.isfinite(alt))
+        if ok.size:
+            k = ok[0]
+            return Home(float(lat[k]), float(lon[k]), float(alt[k]), source)
+    return None
+
+
+def mission_items(raw: RawLog) -> tuple[MissionItem, ...]:
+    """Return the last mission seen in CMD, one item per sequence number."""
+    t = raw.table("CMD")
+    if t is None or not t.has("CNum", "CId"):
+        return ()
+    seqs, total = t.num("CNum").astype(int), t.num("CTot") if t.has("CTot") else None
+    last = {int(s): k for k, s in enumerate(seqs)}  # last logged version of each item
+    limit = int(total[-1]) if total is not None else max(last) + 1
+    nan = np.full(len(t), np.nan)
+    cols = [t.num(c) if t.has(c) else nan for c in ("Lat", "Lng", "Alt", "Prm1", "Prm2",
+                                                     "Prm3", "Prm4")]  # fmt: skip
+    frames = t.num("Frame") if t.has("Frame") else None
+    items = []
+    for seq in sorted(s for s in last if s < limit):
+        k = last[seq]
+        lat, lon, alt, p1, p2, p3, p4 = (float(c[k]) for c in cols)
+        frame = None if frames is None else int(frames[k])
+        items.append(MissionItem(seq, int(t.num("CId")[k]), lat, lon, alt, (p1, p2, p3, p4), frame))
+    return tuple(items)
+
+
+def mode_changes(raw: RawLog) -> tuple[ModeChange, ...]:
+    """Return the flight-mode timeline (repeats of the same mode dropped)."""
+    t = raw.table("MODE")
+    if t is None:
+        return ()
+    col = "ModeNum" if t.has("ModeNum") else "Mode"
+    if not t.has(col):
+        return ()
+    out: list[ModeChange] = []
+    for time_s, num in zip(t.time_s, t.num(col).astype(int), strict=True):
+        if not out or out[-1].mode_number != num:
+            name = raw.mode_names.get(int(num), f"MODE_{num}")
+            out.append(ModeChange(float(time_s), int(num), name))
+    return tuple(out)
+
+
+def _messages(raw: RawLog) -> list[str]:
+    t = raw.table("MSG")
+    return t.text("Message") if t is not None and t.has("Message") else []
+
+
+def firmware_string(raw: RawLog) -> str | None:
+    """Return the firmware version line of MSG (or VER), e.g. ``"ArduCopter V4.5.7 (..)"``."""
+    for line in _messages(raw):
+        if _FIRMWARE_RE.match(line.strip()):
+            return line.strip()
+    ver = raw.table("VER")
+    if ver is not None and ver.has("FWS"):
+        return ver.text("FWS")[0] or None
+    return None
+
+
+def _vehicle_type(firmware: str | None) -> str | None:
+    for key, name in _VEHICLES:
+        if firmware is not None and key in firmware:
+            return name
+    return None
+
+
+def frame_name(raw: RawLog, params: dict[str, float]) -> str | None:
+    """Return the frame from MSG ("Frame: QUAD") or FRAME_CLASS/FRAME_TYPE."""
+    for line in _messages(raw):
+        if line.startswith("Frame: "):
+            return line.removeprefix("Frame: ").strip()
+    if "FRAME_CLASS" in params:
+        cls = _FRAME_CLASS.get(int(params["FRAME_CLASS"]), f"CLASS_{int(params['FRAME_CLASS'])}")
+        typ = params.get("FRAME_TYPE")
+        return cls if typ is None else f"{cls}/{_FRAME_TYPE.get(int(typ), str(int(typ)))}"
+    if "FRAME" in params:
+        return _FRAME_TYPE.get(int(params["FRAME"]), f"FRAME_{int(params['FRAME'])}")
+    return None
+
+
+def _metadata(raw: RawLog, params: dict[str, float], home: Home | None) -> LogMetadata:
+    times = _all_times(raw)
+    finite = times[np.isfinite(times)]
+    firmware = firmware_string(raw)
+    sitl = any(k.startswith("SIM_") for k in params) or raw.message_counts.get("SIM", 0) > 0
+    return LogMetadata(
+        path=raw.path,
+        source_format=raw.source_format,
+        size_bytes=raw.size_bytes,
+        firmware=firmware,
+        vehicle_type=_vehicle_type(firmware),
+        frame=frame_name(raw, params),
+        is_sitl=sitl,
+        truncated=raw.truncated_tail_bytes > 0,
+        truncated_tail_bytes=raw.truncated_tail_bytes,
+        parameters=params,
+        message_counts=dict(raw.message_counts),
+        gaps=tuple(TimeGap(a, b) for a, b in analysis.find_gaps(_all_times(raw, True))),
+        time_reversals=sum(analysis.count_reversals(t.time_s) for t in raw.tables.values()),
+        decode_warnings=tuple(raw.decode_warnings),
+        start_s=float(finite.min()) if finite.size else float("nan"),
+        end_s=float(finite.max()) if finite.size else float("nan"),
+        home=home,
+    )

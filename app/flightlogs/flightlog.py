@@ -1,0 +1,386 @@
+"""The parsed flight log: plain dataclasses of numpy arrays in SI units.
+
+Times are seconds since the autopilot booted, read from the log's own ``TimeUS``
+(or ``TimeMS``) field; for MAVLink telemetry logs, seconds since the first message.
+Angles are radians, rates rad/s, positions metres in a local NED frame at home.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+J_PER_WH = 3600.0
+
+
+class FlightLogError(Exception):
+    """The flight log could not be read."""
+
+    def __init__(self, message: str = "") -> None:
+        super().__init__(message or self.__doc__)
+
+
+@dataclass(frozen=True)
+class TimeGap:
+    """A stretch of the log with no message at all.
+
+    Attributes
+    ----------
+    start_s, end_s : float
+        Times of the last message before and the first message after the gap (s).
+    """
+
+    start_s: float
+    end_s: float
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the gap (s)."""
+        return self.end_s - self.start_s
+
+
+@dataclass(frozen=True)
+class ArmSession:
+    """One armed period and the flight found inside it.
+
+    Attributes
+    ----------
+    start_s, end_s : float
+        Start and end of the armed period (s).
+    start_source, end_source : str
+        What fixed each end: ``"armed_event"``, ``"disarmed_event"``, ``"log_start"``,
+        ``"log_end"`` or ``"activity"`` (no arm events at all).
+    flight_start_s, flight_end_s : float or None
+        First and last time with motor activity (throttle, else current); ``None`` when
+        the vehicle never left idle in this session.
+    energy_j : float or None
+        Trapezoidal ∫V·I dt over the flight window (J); ``None`` without battery data.
+    """
+
+    start_s: float
+    end_s: float
+    start_source: str
+    end_source: str
+    flight_start_s: float | None = None
+    flight_end_s: float | None = None
+    energy_j: float | None = None
+
+    @property
+    def flight_time_s(self) -> float:
+        """Length of the flight window (s), 0 when there was no flight."""
+        if self.flight_start_s is None or self.flight_end_s is None:
+            return 0.0
+        return self.flight_end_s - self.flight_start_s
+
+
+@dataclass(frozen=True)
+class Home:
+    """Home position, the origin of the local NED frame.
+
+    Attributes
+    ----------
+    lat_deg, lon_deg, alt_m : float
+        Geodetic latitude, longitude (deg) and altitude above mean sea level (m).
+    source : str
+        ``"ORGN"`` (home), ``"CMD"`` (mission item 0), ``"GPS"`` (first 3D fix) or
+        ``"ORGN_ekf"`` (EKF origin).
+    """
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    source: str
+
+
+@dataclass(frozen=True)
+class LogMetadata:
+    """What the log says about itself.
+
+    Attributes
+    ----------
+    path : str
+        File that was read.
+    source_format : str
+        ``"dataflash_binary"``, ``"dataflash_text"`` or ``"tlog"``.
+    size_bytes : int
+        File size.
+    firmware : str or None
+        Firmware version string from MSG (e.g. ``"ArduCopter V4.5.7 (2a3dc4b7)"``).
+    vehicle_type : str or None
+        ``"copter"``, ``"plane"``, ``"rover"``, ``"sub"`` ...
+    frame : str or None
+        Frame from MSG ("Frame: QUAD") or FRAME_CLASS/FRAME_TYPE.
+    is_sitl : bool
+        Simulated (SIM_* parameters or SIM messages).
+    truncated : bool
+        The file ends inside a message (cut while writing or copying).
+    truncated_tail_bytes : int
+        Bytes of the incomplete last record.
+    parameters : dict of str to float
+        Last value of every parameter.
+    message_counts : dict of str to int
+        Number of messages of each type in the file.
+    gaps : tuple of TimeGap
+        Stretches of at least ``GAP_MIN_S`` without any message.
+    time_reversals : int
+        Steps where the time went backwards (samples were sorted).
+    decode_warnings : tuple of str
+        What pymavlink printed or warned while reading (first lines).
+    start_s, end_s : float
+        First and last message time (s).
+    home : Home or None
+        Origin of the NED frame.
+    """
+
+    path: str
+    source_format: str
+    size_bytes: int
+    firmware: str | None
+    vehicle_type: str | None
+    frame: str | None
+    is_sitl: bool
+    truncated: bool
+    truncated_tail_bytes: int
+    parameters: dict[str, float]
+    message_counts: dict[str, int]
+    gaps: tuple[TimeGap, ...]
+    time_reversals: int
+    decode_warnings: tuple[str, ...]
+    start_s: float
+    end_s: float
+    home: Home | None
+
+
+@dataclass(frozen=True)
+class BatterySeries:
+    """Battery monitor samples of the primary instance.
+
+    Attributes
+    ----------
+    layout : str
+        ``"bat_inst"`` (BAT with Inst, RemPct, H, SH; 4.x), ``"bat_instance"``,
+        ``"bat"`` (no instance field), ``"curr_float"``, ``"curr_int16_centi"``
+        (old CURR, centivolts/centiamps scaled here), ``"sys_status"`` (tlog).
+    time_s, voltage_v, current_a : FloatArray
+        Samples; NaN where the monitor logged NaN.
+    consumed_ah : FloatArray or None
+        Logged CurrTot (A·h).
+    consumed_wh : FloatArray or None
+        Logged EnrgTot (W·h); ``None`` when the layout has none.
+    nan_samples : int
+        Samples whose voltage or current is not finite.
+    monitor : int or None
+        BATT_MONITOR (9 = ESC telemetry, 0 = none).
+    """
+
+    layout: str
+    time_s: FloatArray
+    voltage_v: FloatArray
+    current_a: FloatArray
+    consumed_ah: FloatArray | None
+    consumed_wh: FloatArray | None
+    nan_samples: int
+    monitor: int | None
+
+    @property
+    def from_esc_telemetry(self) -> bool:
+        """True when the monitor sums ESC telemetry (BATT_MONITOR = 9)."""
+        return self.monitor == 9
+
+
+@dataclass(frozen=True)
+class EnergySummary:
+    """Measured and logged energy.
+
+    ``None`` everywhere means "no battery data in this log", never 0.
+
+    Attributes
+    ----------
+    measured_energy_j, measured_charge_ah : float or None
+        Trapezoidal ∫V·I dt and ∫I dt over the flight windows (NaN samples skipped).
+    log_energy_j, log_charge_ah : float or None
+        The same over the whole log.
+    logged_energy_wh, logged_charge_ah : float or None
+        Last logged EnrgTot and CurrTot (may be 0 with ESC-telemetry monitors).
+    nan_samples : int
+        Samples skipped for NaN voltage or current.
+    """
+
+    measured_energy_j: float | None = None
+    measured_charge_ah: float | None = None
+    log_energy_j: float | None = None
+    log_charge_ah: float | None = None
+    logged_energy_wh: float | None = None
+    logged_charge_ah: float | None = None
+    nan_samples: int = 0
+
+    @property
+    def has_battery_data(self) -> bool:
+        """True when the log holds battery voltage and current."""
+        return self.log_energy_j is not None
+
+
+@dataclass(frozen=True)
+class GpsSeries:
+    """GPS fixes of the first receiver (lat/lon deg, alt m AMSL, speed m/s)."""
+
+    time_s: FloatArray
+    lat_deg: FloatArray
+    lon_deg: FloatArray
+    alt_m: FloatArray
+    fix_type: IntArray
+    n_sats: IntArray
+    ground_speed_m_s: FloatArray
+
+
+@dataclass(frozen=True)
+class PositionSeries:
+    """Estimated position (POS, else GPS) and its NED coordinates at home.
+
+    ``pos_ned_m`` has shape (n, 3) and is ``None`` when no home is known.
+    """
+
+    time_s: FloatArray
+    lat_deg: FloatArray
+    lon_deg: FloatArray
+    alt_m: FloatArray
+    pos_ned_m: FloatArray | None
+    source: str
+
+
+@dataclass(frozen=True)
+class EkfSeries:
+    """EKF states of the primary core: shape (n, 3) NED velocity (m/s), position (m)."""
+
+    time_s: FloatArray
+    vel_ned_m_s: FloatArray
+    pos_ned_m: FloatArray
+    source: str
+
+
+@dataclass(frozen=True)
+class AttitudeSeries:
+    """Euler angles (rad)."""
+
+    time_s: FloatArray
+    roll_rad: FloatArray
+    pitch_rad: FloatArray
+    yaw_rad: FloatArray
+
+
+@dataclass(frozen=True)
+class RateSeries:
+    """Body rates (rad/s)."""
+
+    time_s: FloatArray
+    roll_rad_s: FloatArray
+    pitch_rad_s: FloatArray
+    yaw_rad_s: FloatArray
+
+
+@dataclass(frozen=True)
+class WindSeries:
+    """EKF wind estimate, the velocity the air moves with (m/s, north and east)."""
+
+    time_s: FloatArray
+    wind_n_m_s: FloatArray
+    wind_e_m_s: FloatArray
+
+
+@dataclass(frozen=True)
+class EscSeries:
+    """Telemetry of one ESC (instance counted from 0)."""
+
+    instance: int
+    time_s: FloatArray
+    rpm: FloatArray
+    voltage_v: FloatArray
+    current_a: FloatArray
+    temperature_degc: FloatArray
+
+
+@dataclass(frozen=True)
+class CtunSeries:
+    """Control tuning: throttle in/out normalised to 0..1, altitude (m), climb rate (m/s)."""
+
+    time_s: FloatArray
+    throttle_in: FloatArray
+    throttle_out: FloatArray
+    alt_m: FloatArray
+    climb_rate_m_s: FloatArray
+
+
+@dataclass(frozen=True)
+class RcouSeries:
+    """Servo outputs: ``pwm_us`` has shape (n, channels)."""
+
+    time_s: FloatArray
+    pwm_us: FloatArray
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One mission item from CMD (lat/lon deg, alt m in the item's frame)."""
+
+    seq: int
+    command_id: int
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    params: tuple[float, float, float, float]
+    frame: int | None
+
+
+@dataclass(frozen=True)
+class ModeChange:
+    """A flight mode entered at ``time_s``."""
+
+    time_s: float
+    mode_number: int
+    mode_name: str
+
+
+@dataclass(frozen=True)
+class FlightLog:
+    """Everything read from one flight log."""
+
+    metadata: LogMetadata
+    sessions: tuple[ArmSession, ...]
+    energy: EnergySummary
+    battery: BatterySeries | None = None
+    gps: GpsSeries | None = None
+    position: PositionSeries | None = None
+    ekf: EkfSeries | None = None
+    attitude: AttitudeSeries | None = None
+    rates: RateSeries | None = None
+    wind: WindSeries | None = None
+    escs: tuple[EscSeries, ...] = ()
+    ctun: CtunSeries | None = None
+    rcou: RcouSeries | None = None
+    mission: tuple[MissionItem, ...] = ()
+    modes: tuple[ModeChange, ...] = field(default=())
+
+    @property
+    def flight_time_s(self) -> float:
+        """Total length of the flight windows (s)."""
+        return math.fsum(s.flight_time_s for s in self.sessions)
+
+    def summary(self) -> dict[str, Any]:
+        """Return a JSON-able digest of the log.
+
+        Returns
+        -------
+        dict
+            Energy figures (``None`` when the log has no battery data), flight time,
+            sessions, flags and provenance.
+        """
+        from app.flightlogs.summary import summarize
+
+        return summarize(self)

@@ -1,0 +1,58 @@
+"""JSON-able digest of a `FlightLog`."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from app.flightlogs.flightlog import J_PER_WH, ArmSession, FlightLog
+
+
+def _wh(energy_j: float | None) -> float | None:
+    return None if energy_j is None else energy_j / J_PER_WH
+
+
+def _finite(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else value
+
+
+def _session_dict(s: ArmSession) -> dict[str, Any]:
+    return {
+        "start_s": s.start_s,
+        "end_s": s.end_s,
+        "start_source": s.start_source,
+        "end_source": s.end_source,
+        "flight_start_s": s.flight_start_s,
+        "flight_end_s": s.flight_end_s,
+        "flight_time_s": s.flight_time_s,
+        "energy_wh": _wh(s.energy_j),
+    }
+
+
+def summarize(log: FlightLog) -> dict[str, Any]:
+    """Return the JSON-able digest of ``log`` (see `FlightLog.summary`)."""
+    meta, energy = log.metadata, log.energy
+    return {
+        "path": meta.path,
+        "source_format": meta.source_format,
+        "firmware": meta.firmware,
+        "vehicle_type": meta.vehicle_type,
+        "frame": meta.frame,
+        "is_sitl": meta.is_sitl,
+        "truncated": meta.truncated,
+        "has_battery_data": energy.has_battery_data,
+        "battery_layout": None if log.battery is None else log.battery.layout,
+        "measured_energy_j": _finite(energy.measured_energy_j),
+        "measured_energy_wh": _finite(_wh(energy.measured_energy_j)),
+        "measured_charge_ah": _finite(energy.measured_charge_ah),
+        "log_energy_wh": _finite(_wh(energy.log_energy_j)),
+        "logged_energy_wh": _finite(energy.logged_energy_wh),
+        "logged_charge_ah": _finite(energy.logged_charge_ah),
+        "nan_current_samples": energy.nan_samples,
+        "flight_time_s": log.flight_time_s,
+        "duration_s": meta.end_s - meta.start_s,
+        "sessions": [_session_dict(s) for s in log.sessions],
+        "gaps": [{"start_s": g.start_s, "end_s": g.end_s} for g in meta.gaps],
+        "n_mission_items": len(log.mission),
+        "home": None if meta.home is None else vars(meta.home).copy(),
+    }
