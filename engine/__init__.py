@@ -1,6 +1,37 @@
-"""mission-energy engine: the quadrotor energy model of Jacewicz et al. (Energies 2022) in numba."""
+"""mission-energy engine: the quadrotor energy model of Jacewicz et al. (Energies 2022) in numba.
 
+The public surface is this module; ``engine.core`` holds the numba kernels.
+"""
+
+from engine.api import (
+    FAST_OPTIONS,
+    SERIES_COLUMNS,
+    MissionResult,
+    SimOptions,
+    WindSpec,
+    simulate,
+)
 from engine.errors import EngineError, InvalidParameterError
 from engine.mission import MissionSpec, build_route
+from engine.presets import M690A, PRESETS
+from engine.reference import REFERENCE_MISSIONS, ReferenceMission
+from engine.vehicle import AutopilotParams, VehicleParams
 
-__all__ = ["EngineError", "InvalidParameterError", "MissionSpec", "build_route"]
+__all__ = [
+    "AutopilotParams",
+    "EngineError",
+    "FAST_OPTIONS",
+    "InvalidParameterError",
+    "M690A",
+    "MissionResult",
+    "MissionSpec",
+    "PRESETS",
+    "REFERENCE_MISSIONS",
+    "ReferenceMission",
+    "SERIES_COLUMNS",
+    "SimOptions",
+    "VehicleParams",
+    "WindSpec",
+    "build_route",
+    "simulate",
+]

@@ -2,9 +2,10 @@
 
 The waypoints were not published; these reconstructions match the published geometry:
 
-* ``long-survey`` ("case 2"): creeping line then parallel track over a rectangle about 255 m
-  east-west by 175 m north-south at 30 m, 5 m/s, 9 north-south legs spaced 32 m and 13 east-west
-  legs spaced 14.6 m (22 legs, 20 turns inside the patterns), home at the south-west corner,
+* ``long-survey`` ("case 2"): creeping line then parallel track over a rectangle 255 m
+  east-west by 175 m north-south at 30 m, 5 m/s, 9 north-south legs spaced 31.9 m and 13
+  east-west legs spaced 14.6 m (22 legs, 20 turns inside the patterns, 43 waypoints; made by
+  ``engine.survey.paper_long_survey_waypoints``), home at the south-west corner,
   mean wind 7 m/s from 225° with Dryden turbulence (the paper's seeds). Measured in flight:
   1271.55 s and 537.063 kJ.
 * ``short-triangle`` ("case 1"): a triangle of 10 waypoints (take-off and landing included),
@@ -20,6 +21,7 @@ import numpy as np
 
 from engine.api import WindSpec
 from engine.mission import MissionSpec
+from engine.survey import paper_long_survey_waypoints
 
 __all__ = ["LONG_SURVEY", "REFERENCE_MISSIONS", "SHORT_TRIANGLE", "ReferenceMission"]
 
@@ -38,26 +40,9 @@ class ReferenceMission:
     description: str
 
 
-def _long_survey_waypoints() -> np.ndarray:
-    width_e, height_n, alt = 256.0, 175.2, 30.0
-    pts: list[tuple[float, float]] = []
-    # Creeping line: legs north-south (across the major, east-west axis), 9 legs 32 m apart.
-    for i in range(9):
-        east = i * 32.0
-        ends = [(0.0, east), (height_n, east)]
-        pts.extend(ends if i % 2 == 0 else ends[::-1])
-    # Parallel track: legs east-west (along the major axis), 13 legs 14.6 m apart, starting
-    # from the north-east corner where the creeping line ended.
-    for j in range(13):
-        north = height_n - j * 14.6
-        ends = [(north, width_e), (north, 0.0)]
-        pts.extend(ends if j % 2 == 0 else ends[::-1])
-    return np.array([(n, e, -alt) for n, e in pts])
-
-
 LONG_SURVEY = ReferenceMission(
     name="long-survey",
-    mission=MissionSpec(_long_survey_waypoints(), cruise_speed_m_s=5.0, name="long-survey"),
+    mission=MissionSpec(paper_long_survey_waypoints(), cruise_speed_m_s=5.0, name="long-survey"),
     wind=WindSpec(speed_m_s=7.0, from_azimuth_rad=math.radians(225.0), turbulence=True),
     description="Paper case 2: creeping line + parallel track survey, 30 m, 5 m/s, 7 m/s wind",
 )

@@ -100,7 +100,7 @@ class VehicleParams:
     rotor_z_m: float = -0.05
     rotor_radius_m: float = 0.2286
     thrust_coefficient: float = 0.0073
-    torque_coefficient: float = 7.5e-4
+    torque_coefficient: float = 8.542330e-4
     air_density_kg_m3: float = 1.225
     gravity_m_s2: float = 9.80665
     motor_time_constant_s: float = 0.05

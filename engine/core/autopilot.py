@@ -56,6 +56,18 @@ def _slew(value: float, cmd: np.ndarray, i: int, max_step: float) -> float:
 
 
 @njit
+def _shape(rate: float, err: float, cmd: np.ndarray, i: int, accel: float, dt_s: float) -> float:
+    """Rate command limited to what can still stop within ``err`` at ``accel``, then slewed.
+
+    ``|rate| <= sqrt(2 accel |err|)`` keeps the angle loops from overshooting when the angular
+    acceleration is limited (ArduPilot's attitude controller shapes its commands alike).
+    """
+    stop = math.sqrt(2.0 * accel * abs(err))
+    rate = min(max(rate, -stop), stop)
+    return _slew(rate, cmd, i, accel * dt_s)
+
+
+@njit
 def wrap_pi(angle: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (angle + math.pi) % TWO_PI - math.pi
@@ -125,13 +137,14 @@ def control(s: np.ndarray, target: np.ndarray, speed_m_s: float, gains: np.ndarr
     theta_c = cpsi * th_star - spsi * ph_star
     phi_c = spsi * th_star + cpsi * ph_star
     # Attitude -> body rate -> u2, u3 (Eq. 37-40).
-    p_c = _slew(pid(gains, mem, L.C_PHI, phi_c - phi, dt_s), cmd, 3, accel[2] * dt_s)
-    q_c = _slew(pid(gains, mem, L.C_THETA, theta_c - theta, dt_s), cmd, 4, accel[2] * dt_s)
+    p_c = _shape(pid(gains, mem, L.C_PHI, phi_c - phi, dt_s), phi_c - phi, cmd, 3, accel[2], dt_s)
+    q_c = _shape(pid(gains, mem, L.C_THETA, theta_c - theta, dt_s), theta_c - theta, cmd, 4,
+                 accel[2], dt_s)  # fmt: skip
     u2 = pid(gains, mem, L.C_P, p_c - s[L.S_P], dt_s)
     u3 = pid(gains, mem, L.C_Q, q_c - s[L.S_Q], dt_s)
     # Yaw -> yaw rate -> u4 (Eq. 41-42), the error wrapped to the short way round.
-    r_c = pid(gains, mem, L.C_PSI, wrap_pi(target[3] - psi), dt_s)
-    r_c = _slew(r_c, cmd, 5, accel[3] * dt_s)
+    yaw_err = wrap_pi(target[3] - psi)
+    r_c = _shape(pid(gains, mem, L.C_PSI, yaw_err, dt_s), yaw_err, cmd, 5, accel[3], dt_s)
     u4 = pid(gains, mem, L.C_R, r_c - s[L.S_R], dt_s)
     # Altitude -> vertical speed (NED, down positive) -> u1 (Eq. 35-36).
     w_c = pid(gains, mem, L.C_Z, target[2] - s[L.S_Z], dt_s)

@@ -1,0 +1,16 @@
+"""Engine fixtures: one warm-up compiles (or loads from cache) every kernel for the session."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from engine.api import SimOptions, simulate
+from engine.mission import MissionSpec
+from engine.presets import M690A
+
+
+@pytest.fixture(scope="session", autouse=True)
+def warm_kernels() -> None:
+    """Run one tiny mission so no test pays (or times) the compilation."""
+    simulate(MissionSpec(np.array([[0.0, 0.0, -2.0]])), M690A, options=SimOptions(dt_s=0.01))

@@ -1,0 +1,38 @@
+"""Architecture: the engine imports no service, web, database or log library."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import engine
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_import_linter_contracts_hold() -> None:
+    lint = Path(sys.executable).with_name("lint-imports")
+    done = subprocess.run([str(lint)], cwd=ROOT, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "engine is independent" in done.stdout
+
+
+def test_importing_the_engine_loads_no_forbidden_module() -> None:
+    # scipy is not on the list: numba itself imports it, when installed, for its LAPACK bindings.
+    code = (
+        "import sys, engine, engine.calibrate\n"
+        "bad = {'app', 'fastapi', 'starlette', 'pydantic', 'sqlalchemy', 'httpx', 'pymavlink',"
+        " 'pymap3d'}\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_engine_public_surface_is_deliberate() -> None:
+    exported = sorted(
+        n for n, v in vars(engine).items() if not n.startswith("_") and not isinstance(v, ModuleType)
+    )
+    assert engine.__all__ == exported
