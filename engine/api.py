@@ -218,7 +218,8 @@ def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None
                       ap.max_angular_accel_rad_s2, ap.max_yaw_accel_rad_s2])  # fmt: skip
     simulate_kernel(state0, vehicle.to_array(soc0=options.initial_soc), gain_table(vehicle),
                     route, mission.lookahead_m, mission.waypoint_radius_m, wind.mean_ned_m_s(),
-                    turb, wind.turbulence_dt_s, yaw0, accel, dt, ctrl_every, out_every,
+                    turb, wind.turbulence_dt_s, yaw0, accel,
+                    np.array([ap.land_slow_below_m, ap.land_speed_m_s]), dt, ctrl_every, out_every,
                     max_steps, out, summary)  # fmt: skip
     n_out = int(summary[L.Y_N_OUT])
     series = out[:n_out].copy()

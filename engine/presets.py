@@ -14,7 +14,7 @@ __all__ = ["M690A", "M690A_TORQUE_COEFFICIENT", "PRESETS"]
 #: k_m calibrated so that the reconstructed long mission (engine.reference.LONG_SURVEY, wind
 #: 7 m/s from 225° with the paper's turbulence seeds, dt = 1 ms) consumes the 537.063 kJ
 #: measured in flight. Reproduce with ``python -m engine.calibrate``.
-M690A_TORQUE_COEFFICIENT = 8.542330e-4
+M690A_TORQUE_COEFFICIENT = 8.452772e-4
 
 M690A = VehicleParams(
     name="M690A",

@@ -48,6 +48,9 @@ class AutopilotParams:
         Slew limits of the commanded roll/pitch rate and yaw rate (ArduCopter's
         ATC_ACCEL_R_MAX/ATC_ACCEL_P_MAX and ATC_ACCEL_Y_MAX); estimates for a 5 kg quadrotor
         with 18-inch propellers, whose tuned values are well below the small-copter defaults.
+    land_slow_below_m, land_speed_m_s : float
+        The last metres of a landing are flown at the landing speed (ArduCopter's defaults
+        LAND_ALT_LOW = 10 m and LAND_SPEED = 50 cm/s).
     """
 
     gains: Literal["derived", "paper"] = "derived"
@@ -61,6 +64,8 @@ class AutopilotParams:
     max_vertical_accel_m_s2: float = 1.0
     max_angular_accel_rad_s2: float = 6.0
     max_yaw_accel_rad_s2: float = 1.5
+    land_slow_below_m: float = 10.0
+    land_speed_m_s: float = 0.5
 
     def __post_init__(self) -> None:
         if self.gains not in ("derived", "paper"):
@@ -76,6 +81,8 @@ class AutopilotParams:
         _check_range("autopilot.max_vertical_accel_m_s2", self.max_vertical_accel_m_s2, 0.1, 20.0)
         _check_range("autopilot.max_angular_accel_rad_s2", self.max_angular_accel_rad_s2, 0.1, 100)
         _check_range("autopilot.max_yaw_accel_rad_s2", self.max_yaw_accel_rad_s2, 0.05, 100)
+        _check_range("autopilot.land_slow_below_m", self.land_slow_below_m, 0.0, 100.0)
+        _check_range("autopilot.land_speed_m_s", self.land_speed_m_s, 0.1, 5.0)
 
 
 @dataclass(frozen=True)
@@ -100,7 +107,7 @@ class VehicleParams:
     rotor_z_m: float = -0.05
     rotor_radius_m: float = 0.2286
     thrust_coefficient: float = 0.0073
-    torque_coefficient: float = 8.542330e-4
+    torque_coefficient: float = 8.452772e-4
     air_density_kg_m3: float = 1.225
     gravity_m_s2: float = 9.80665
     motor_time_constant_s: float = 0.05

@@ -59,8 +59,9 @@ def _slew(value: float, cmd: np.ndarray, i: int, max_step: float) -> float:
 def _shape(rate: float, err: float, cmd: np.ndarray, i: int, accel: float, dt_s: float) -> float:
     """Rate command limited to what can still stop within ``err`` at ``accel``, then slewed.
 
-    ``|rate| <= sqrt(2 accel |err|)`` keeps the angle loops from overshooting when the angular
-    acceleration is limited (ArduPilot's attitude controller shapes its commands alike).
+    ``|rate| <= sqrt(2 accel |err|)`` keeps a loop from overshooting when the acceleration of
+    its command is limited (ArduPilot's sqrt controller shapes its commands alike). Used for the
+    angle loops and for the vertical speed.
     """
     stop = math.sqrt(2.0 * accel * abs(err))
     rate = min(max(rate, -stop), stop)
@@ -75,7 +76,8 @@ def wrap_pi(angle: float) -> float:
 
 @njit
 def control(s: np.ndarray, target: np.ndarray, speed_m_s: float, gains: np.ndarray,
-            mem: np.ndarray, cmd: np.ndarray, accel: np.ndarray, omega_hover: float,
+            mem: np.ndarray, cmd: np.ndarray, accel: np.ndarray, descent_cap_m_s: float,
+            omega_hover: float,
             omega_min: float, omega_max: float, dt_s: float,
             omega_cmd: np.ndarray) -> None:  # fmt: skip
     """Run every channel once and write the commanded rotor speeds into ``omega_cmd``.
@@ -100,6 +102,8 @@ def control(s: np.ndarray, target: np.ndarray, speed_m_s: float, gains: np.ndarr
         Slew limits of those commands: horizontal and vertical acceleration (m/s²), roll/pitch
         and yaw angular acceleration (rad/s²), as ArduCopter's WPNAV_ACCEL, WPNAV_ACCEL_Z,
         ATC_ACCEL_R/P_MAX and ATC_ACCEL_Y_MAX: a step in a command becomes a ramp.
+    descent_cap_m_s : float
+        Extra limit on the descent speed (the final landing speed near the ground).
     omega_hover, omega_min, omega_max : float
         Trim and range of the rotor speed (rad/s).
     dt_s : float
@@ -119,9 +123,12 @@ def control(s: np.ndarray, target: np.ndarray, speed_m_s: float, gains: np.ndarr
     # Position -> NED velocity, limited as a vector so the direction is kept (Eq. 47-50).
     unc = pid(gains, mem, L.C_X, target[0] - s[L.S_X], dt_s)
     vnc = pid(gains, mem, L.C_Y, target[1] - s[L.S_Y], dt_s)
+    # Never faster than the leg speed, nor than what can still stop at the carrot (sqrt law).
+    dx, dy = target[0] - s[L.S_X], target[1] - s[L.S_Y]
+    vmax = min(speed_m_s, math.sqrt(2.0 * accel[0] * math.sqrt(dx * dx + dy * dy)))
     vnorm = math.sqrt(unc * unc + vnc * vnc)
-    if vnorm > speed_m_s:
-        scale = speed_m_s / vnorm
+    if vnorm > vmax:
+        scale = vmax / vnorm
         unc *= scale
         vnc *= scale
     dun, dvn = unc - cmd[0], vnc - cmd[1]
@@ -147,8 +154,9 @@ def control(s: np.ndarray, target: np.ndarray, speed_m_s: float, gains: np.ndarr
     r_c = _shape(pid(gains, mem, L.C_PSI, yaw_err, dt_s), yaw_err, cmd, 5, accel[3], dt_s)
     u4 = pid(gains, mem, L.C_R, r_c - s[L.S_R], dt_s)
     # Altitude -> vertical speed (NED, down positive) -> u1 (Eq. 35-36).
-    w_c = pid(gains, mem, L.C_Z, target[2] - s[L.S_Z], dt_s)
-    w_c = _slew(w_c, cmd, 2, accel[1] * dt_s)
+    z_err = target[2] - s[L.S_Z]
+    w_c = min(pid(gains, mem, L.C_Z, z_err, dt_s), descent_cap_m_s)
+    w_c = _shape(w_c, z_err, cmd, 2, accel[1], dt_s)
     tiltcos = max(cphi * cth, 0.5)
     u1 = omega_hover / math.sqrt(tiltcos) + pid(gains, mem, L.C_W, w_c - vd, dt_s)
 

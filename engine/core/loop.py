@@ -91,7 +91,8 @@ def _step_failure(s: np.ndarray, aux: np.ndarray, vp: np.ndarray) -> tuple[int, 
 @njit
 def simulate_kernel(state0: np.ndarray, vp: np.ndarray, gains: np.ndarray, route: np.ndarray,
                     lookahead_m: float, radius_m: float, wind_mean: np.ndarray, turb: np.ndarray,
-                    turb_dt: float, yaw0: float, accel: np.ndarray, dt_s: float,
+                    turb_dt: float, yaw0: float, accel: np.ndarray, landing: np.ndarray,
+                    dt_s: float,
                     ctrl_every: int, out_every: int, max_steps: int, out: np.ndarray,
                     summary: np.ndarray) -> None:  # fmt: skip
     """Fly ``route`` from ``state0``; write output samples into ``out`` and the summary.
@@ -116,6 +117,9 @@ def simulate_kernel(state0: np.ndarray, vp: np.ndarray, gains: np.ndarray, route
         Initial commanded yaw (rad).
     accel : ndarray(float, ndim=1), shape (4,)
         Slew limits of the commanded velocity and rates (``autopilot.control``).
+    landing : ndarray(float, ndim=1), shape (2,)
+        Final landing: below ``landing[0]`` metres on the landing leg, descend at no more than
+        ``landing[1]`` m/s (ArduCopter's LAND_ALT_LOW and LAND_SPEED).
     dt_s : float
         Integration step (s).
     ctrl_every, out_every : int
@@ -159,7 +163,10 @@ def simulate_kernel(state0: np.ndarray, vp: np.ndarray, gains: np.ndarray, route
             if dxy > YAW_HOLD_DISTANCE_M:
                 gs[G_YAW] = math.atan2(cy - s[L.S_Y], cx - s[L.S_X])
             target[0], target[1], target[2], target[3] = cx, cy, cz, gs[G_YAW]
-            control(s, target, speed, gains, mem, cmd, accel,
+            cap = 1e9
+            if route[k, L.R_KIND] == 3 and route[k, L.R_Z] - s[L.S_Z] < landing[0]:
+                cap = landing[1]
+            control(s, target, speed, gains, mem, cmd, accel, cap,
                     vp[L.V_OMEGA_HOVER], vp[L.V_OMEGA_MIN], vp[L.V_OMEGA_MAX], dt_c,
                     omega_cmd)  # fmt: skip
         derivatives(s, vp, omega_cmd, wind, k1, aux)
