@@ -18,17 +18,17 @@ from engine.reference import REFERENCE_MISSIONS, ReferenceMission
 from engine.vehicle import AutopilotParams, VehicleParams
 
 __all__ = [
-    "AutopilotParams",
-    "EngineError",
     "FAST_OPTIONS",
-    "InvalidParameterError",
     "M690A",
-    "MissionResult",
-    "MissionSpec",
     "PRESETS",
     "REFERENCE_MISSIONS",
-    "ReferenceMission",
     "SERIES_COLUMNS",
+    "AutopilotParams",
+    "EngineError",
+    "InvalidParameterError",
+    "MissionResult",
+    "MissionSpec",
+    "ReferenceMission",
     "SimOptions",
     "VehicleParams",
     "WindSpec",

@@ -51,7 +51,7 @@ def cache_dir() -> Path:
     return _cache_root() / _source_hash()
 
 
-numba.config.CACHE_DIR = str(cache_dir())
+numba.config.CACHE_DIR = str(cache_dir())  # type: ignore[attr-defined]
 
 #: Fast-math flags that keep results deterministic on a given machine and keep NaN/Inf checks
 #: meaningful (no ``nnan``/``ninf``: divergence is detected with ``isfinite``): contraction into
@@ -66,5 +66,7 @@ def njit(func: F) -> F:
     """
     return cast(
         F,
-        numba.njit(func, cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH),
+        numba.njit(  # noqa: TID251 (the one allowed use)
+            func, cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH
+        ),
     )

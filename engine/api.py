@@ -231,12 +231,16 @@ def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None
         energy_j=float(summary[L.Y_ENERGY]),
         propulsion_energy_j=float(summary[L.Y_EPROP]),
         charge_ah=float(charge_ah),
-        final_soc_pct=float(100.0 * (options.initial_soc - charge_ah / vehicle.battery_capacity_ah)),
+        final_soc_pct=float(
+            100.0 * (options.initial_soc - charge_ah / vehicle.battery_capacity_ah)
+        ),
         min_voltage_v=float(summary[L.Y_VMIN]),
         max_current_a=float(summary[L.Y_IMAX]),
         end_position_ned_m=(
-            float(summary[L.Y_EVENT_X]), float(summary[L.Y_EVENT_Y]), float(summary[L.Y_EVENT_Z]),
-        ),  # fmt: skip
+            float(summary[L.Y_EVENT_X]),
+            float(summary[L.Y_EVENT_Y]),
+            float(summary[L.Y_EVENT_Z]),
+        ),
         end_leg=int(summary[L.Y_LEG]),
         airspeed_max_m_s=float(summary[L.Y_AIRSPEED_MAX]),
         time_beyond_fit_s=float(summary[L.Y_T_CLAMPED]),
@@ -289,7 +293,9 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
     lengths, sigmas = dryden_scales(altitude, wind.speed_m_s)
     ad, ld, c, l0 = dryden_filters(lengths, sigmas, airspeed, wind.turbulence_dt_s)
     n = math.ceil(duration_s / wind.turbulence_dt_s) + 2
-    noise = np.stack([np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in wind.seeds])
+    noise = np.stack(
+        [np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in wind.seeds]
+    )
     body = np.empty((n, 3))
     dryden_series(ad, ld, c, l0, noise, body)
     chi = wind.from_azimuth_rad + math.pi  # the direction the wind blows towards

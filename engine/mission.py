@@ -31,7 +31,12 @@ ROUTE_COLUMNS = ("x_m", "y_m", "z_m", "speed_m_s", "hold_s", "kind", "source_ind
 
 #: Leg kinds recorded in the route (and so in the output's ``leg`` column).
 LEG_TAKEOFF, LEG_WAYPOINT, LEG_RETURN, LEG_LAND = 0, 1, 2, 3
-LEG_KINDS = {LEG_TAKEOFF: "takeoff", LEG_WAYPOINT: "waypoint", LEG_RETURN: "return", LEG_LAND: "land"}
+LEG_KINDS = {
+    LEG_TAKEOFF: "takeoff",
+    LEG_WAYPOINT: "waypoint",
+    LEG_RETURN: "return",
+    LEG_LAND: "land",
+}
 
 MAX_WAYPOINTS = 10_000
 

@@ -139,9 +139,9 @@ class VehicleParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, float | int) and not isinstance(value, bool):
-                if not math.isfinite(value):
-                    raise InvalidParameterError(f.name, f"must be a finite number, got {value}")
+            is_number = isinstance(value, float | int) and not isinstance(value, bool)
+            if is_number and not math.isfinite(value):
+                raise InvalidParameterError(f.name, f"must be a finite number, got {value}")
         for name in ("efficiency_coefficients", "fuselage_moment_coefficients"):
             for i, value in enumerate(getattr(self, name)):
                 if not math.isfinite(value):
@@ -157,9 +157,7 @@ class VehicleParams:
         if np.any(np.linalg.eigvalsh(inertia) <= 0.0):
             raise InvalidParameterError("ixx_kg_m2", "the inertia tensor is not positive definite")
         if self.rotor_speed_min_rpm >= self.rotor_speed_max_rpm:
-            raise InvalidParameterError(
-                "rotor_speed_min_rpm", "must be below rotor_speed_max_rpm"
-            )
+            raise InvalidParameterError("rotor_speed_min_rpm", "must be below rotor_speed_max_rpm")
         hover = self.hover_rotor_speed_rad_s() / RAD_S_PER_RPM
         if hover > 0.9 * self.rotor_speed_max_rpm:
             raise InvalidParameterError(

@@ -33,6 +33,8 @@ def test_importing_the_engine_loads_no_forbidden_module() -> None:
 
 def test_engine_public_surface_is_deliberate() -> None:
     exported = sorted(
-        n for n, v in vars(engine).items() if not n.startswith("_") and not isinstance(v, ModuleType)
+        n
+        for n, v in vars(engine).items()
+        if not n.startswith("_") and not isinstance(v, ModuleType)
     )
     assert engine.__all__ == exported

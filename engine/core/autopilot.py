@@ -39,7 +39,7 @@ def pid(gains: np.ndarray, mem: np.ndarray, ch: int, err: float, dt_s: float) ->
     mem[ch, L.M_PREV] = err
     integ = mem[ch, L.M_INT]
     raw = kp * err + integ + kd * der
-    out = min(max(raw, lo), hi)
+    out: float = min(max(raw, lo), hi)
     step = ki * err * dt_s
     # Clamping anti-windup: integrate unless saturated and the step pushes further out.
     if out == raw or step * (raw - out) < 0.0:
@@ -50,7 +50,7 @@ def pid(gains: np.ndarray, mem: np.ndarray, ch: int, err: float, dt_s: float) ->
 @njit
 def _slew(value: float, cmd: np.ndarray, i: int, max_step: float) -> float:
     """``value`` moved at most ``max_step`` away from the last command ``cmd[i]``, stored."""
-    out = min(max(value, cmd[i] - max_step), cmd[i] + max_step)
+    out: float = min(max(value, cmd[i] - max_step), cmd[i] + max_step)
     cmd[i] = out
     return out
 
@@ -116,8 +116,16 @@ def control(s: np.ndarray, target: np.ndarray, speed_m_s: float, gains: np.ndarr
     sth, cth = math.sin(theta), math.cos(theta)
     spsi, cpsi = math.sin(psi), math.cos(psi)
     u, v, w = s[L.S_U], s[L.S_V], s[L.S_W]
-    vn = cth * cpsi * u + (sphi * sth * cpsi - cphi * spsi) * v + (cphi * sth * cpsi + sphi * spsi) * w
-    ve = cth * spsi * u + (sphi * sth * spsi + cphi * cpsi) * v + (cphi * sth * spsi - sphi * cpsi) * w
+    vn = (
+        cth * cpsi * u
+        + (sphi * sth * cpsi - cphi * spsi) * v
+        + (cphi * sth * cpsi + sphi * spsi) * w
+    )
+    ve = (
+        cth * spsi * u
+        + (sphi * sth * spsi + cphi * cpsi) * v
+        + (cphi * sth * spsi - sphi * cpsi) * w
+    )
     vd = -sth * u + sphi * cth * v + cphi * cth * w
 
     # Position -> NED velocity, limited as a vector so the direction is kept (Eq. 47-50).

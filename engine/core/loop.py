@@ -135,7 +135,7 @@ def simulate_kernel(state0: np.ndarray, vp: np.ndarray, gains: np.ndarray, route
     k1, k2, k3, k4 = np.zeros(L.NX), np.zeros(L.NX), np.zeros(L.NX), np.zeros(L.NX)
     tmp = np.zeros(L.NX)
     aux, aux_scratch = np.zeros(L.NA), np.zeros(L.NA)
-    omega_cmd = s[L.S_OMEGA:L.S_OMEGA + 4].copy()
+    omega_cmd = s[L.S_OMEGA : L.S_OMEGA + 4].copy()
     mem = np.zeros((L.NCHAN, L.NM))
     gs = np.zeros(NGS)
     gs[G_LEG], gs[G_HOLD], gs[G_YAW] = 1.0, -1.0, yaw0

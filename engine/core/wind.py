@@ -29,7 +29,9 @@ from engine._jit import njit
 FT_PER_M = 1.0 / 0.3048
 
 
-def dryden_scales(altitude_m: float, wind20_m_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def dryden_scales(
+    altitude_m: float, wind20_m_s: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Scale lengths (m) and intensities (m/s) of the u, v, w components at low altitude.
 
     Parameters
@@ -48,8 +50,12 @@ def dryden_scales(altitude_m: float, wind20_m_s: float) -> tuple[NDArray[np.floa
     return lengths_m, np.array([sigma_uv, sigma_uv, sigma_w])
 
 
-def dryden_filters(lengths_m: NDArray[np.float64], sigmas_m_s: NDArray[np.float64],
-                   airspeed_m_s: float, dt_s: float) -> tuple[NDArray[np.float64], ...]:  # fmt: skip
+def dryden_filters(
+    lengths_m: NDArray[np.float64],
+    sigmas_m_s: NDArray[np.float64],
+    airspeed_m_s: float,
+    dt_s: float,
+) -> tuple[NDArray[np.float64], ...]:
     """Exact discrete filters for the three components.
 
     Returns

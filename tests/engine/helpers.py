@@ -9,8 +9,12 @@ from engine.core.dynamics import derivatives
 from engine.vehicle import VehicleParams
 
 
-def rates(vehicle: VehicleParams, state: np.ndarray, omega_cmd: np.ndarray | None = None,
-          wind_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+def rates(
+    vehicle: VehicleParams,
+    state: np.ndarray,
+    omega_cmd: np.ndarray | None = None,
+    wind_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> tuple[np.ndarray, np.ndarray]:
     """State derivative and auxiliary outputs at ``state``."""
     ds, aux = np.zeros(L.NX), np.zeros(L.NA)
     cmd = state[L.S_OMEGA : L.S_OMEGA + 4].copy() if omega_cmd is None else omega_cmd

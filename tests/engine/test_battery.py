@@ -28,8 +28,15 @@ def _shepherd_rhs(t: float, y: np.ndarray, power_w: float) -> list[float]:
 
 
 def test_full_pack_no_load_voltage() -> None:
-    v0 = open_circuit_voltage(0.0, 0.0, B.battery_e0_v, B.battery_k_v_ah, B.battery_capacity_ah,
-                              B.battery_a_v, B.battery_b_per_ah)
+    v0 = open_circuit_voltage(
+        0.0,
+        0.0,
+        B.battery_e0_v,
+        B.battery_k_v_ah,
+        B.battery_capacity_ah,
+        B.battery_a_v,
+        B.battery_b_per_ah,
+    )
     assert v0 == pytest.approx(16.8 + 0.2468)  # REFERENCE.md §7: 17.05 V at full charge
 
 
@@ -43,9 +50,19 @@ def test_current_solves_the_algebraic_loop_exactly() -> None:
 
 def test_voltage_falls_monotonically_at_constant_current() -> None:
     its = np.linspace(0.0, 0.95 * B.battery_capacity_ah, 200)
-    v = [open_circuit_voltage(it, 20.0, B.battery_e0_v, B.battery_k_v_ah, B.battery_capacity_ah,
-                              B.battery_a_v, B.battery_b_per_ah) - 20.0 * B.battery_resistance_ohm
-         for it in its]
+    v = [
+        open_circuit_voltage(
+            it,
+            20.0,
+            B.battery_e0_v,
+            B.battery_k_v_ah,
+            B.battery_capacity_ah,
+            B.battery_a_v,
+            B.battery_b_per_ah,
+        )
+        - 20.0 * B.battery_resistance_ohm
+        for it in its
+    ]
     assert np.all(np.diff(v) < 0.0)
     assert v[-1] < 12.0 < v[0]  # the knee at the end of the discharge reaches the cut-off
 

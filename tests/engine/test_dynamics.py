@@ -80,7 +80,9 @@ def test_forward_flight_correction_adds_lift() -> None:
         ((1, 3), L.S_R, -1),
     ],
 )
-def test_rotor_differences_turn_the_right_way(faster: tuple[int, int], axis: int, sign: int) -> None:
+def test_rotor_differences_turn_the_right_way(
+    faster: tuple[int, int], axis: int, sign: int
+) -> None:
     s = hover_state(M690A)
     for i in faster:
         s[L.S_OMEGA + i] *= 1.05
@@ -135,7 +137,7 @@ def test_shaft_power_matches_eq_55_to_57() -> None:
 
 def test_decelerating_rotor_draws_no_negative_power() -> None:
     s = hover_state(M690A)
-    ds, aux = rates(M690A, s, omega_cmd=np.zeros(4))  # spin-down: I_zp Ω' ≪ 0
+    _, aux = rates(M690A, s, omega_cmd=np.zeros(4))  # spin-down: I_zp Ω' ≪ 0
     assert aux[L.A_PPROP] == 0.0
     regen = M690A.with_changes(regenerative_braking=True)
     _, aux_r = rates(regen, s, omega_cmd=np.zeros(4))

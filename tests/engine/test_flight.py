@@ -14,8 +14,9 @@ from engine.reference import SHORT_TRIANGLE
 
 
 def _hop(target_ned, *, yaw=0.0, seconds=3.0, **kw):
-    mission = MissionSpec(np.array([[0.0, 0.0, -10.0], target_ned]), takeoff=False,
-                          return_to_start=False, land=False)
+    mission = MissionSpec(
+        np.array([[0.0, 0.0, -10.0], target_ned]), takeoff=False, return_to_start=False, land=False
+    )
     opts = SimOptions(initial_yaw_rad=yaw, max_flight_time_s=seconds, output_rate_hz=50, **kw)
     return simulate(mission, M690A, options=opts)
 
@@ -42,8 +43,9 @@ def test_yaw_command_turns_right_towards_an_eastern_carrot() -> None:
 
 
 def test_climb_and_descent_respect_the_paper_limits() -> None:
-    r = simulate(MissionSpec(np.array([[0.0, 0.0, -30.0]])), M690A,
-                 options=SimOptions(output_rate_hz=50))
+    r = simulate(
+        MissionSpec(np.array([[0.0, 0.0, -30.0]])), M690A, options=SimOptions(output_rate_hz=50)
+    )
     assert r.outcome == "completed"
     vd = r.column("vd_m_s")
     # Climb 2 m/s and descent 2.4 m/s commanded; the vertical-speed PI loop overshoots ~10 %.
@@ -76,8 +78,9 @@ def test_waypoints_are_visited_in_order_and_the_flight_returns_home() -> None:
 def test_hold_time_adds_hover_time() -> None:
     wps = np.array([[0.0, 0.0, -10.0], [20.0, 0.0, -10.0]])
     plain = simulate(MissionSpec(wps), M690A, options=SimOptions(dt_s=0.005))
-    held = simulate(MissionSpec(wps, hold_s=np.array([0.0, 15.0])), M690A,
-                    options=SimOptions(dt_s=0.005))
+    held = simulate(
+        MissionSpec(wps, hold_s=np.array([0.0, 15.0])), M690A, options=SimOptions(dt_s=0.005)
+    )
     assert held.flight_time_s - plain.flight_time_s == pytest.approx(15.0, abs=1.0)
 
 
@@ -88,11 +91,13 @@ def test_energy_equals_the_integral_of_power() -> None:
     integral = np.trapezoid(power, r.column("time_s"))
     assert integral == pytest.approx(r.energy_j, rel=2e-3)
     assert r.column("energy_j")[-1] == pytest.approx(r.energy_j, rel=1e-3)
-    ui = np.trapezoid(r.column("battery_voltage_v") * r.column("battery_current_a"),
-                      r.column("time_s"))
+    ui = np.trapezoid(
+        r.column("battery_voltage_v") * r.column("battery_current_a"), r.column("time_s")
+    )
     assert ui == pytest.approx(r.energy_j, rel=2e-3)
-    assert r.charge_ah == pytest.approx(np.trapezoid(r.column("battery_current_a"),
-                                                     r.column("time_s")) / 3600, rel=2e-3)
+    assert r.charge_ah == pytest.approx(
+        np.trapezoid(r.column("battery_current_a"), r.column("time_s")) / 3600, rel=2e-3
+    )
 
 
 def test_seeded_turbulent_run_is_bit_for_bit_repeatable() -> None:
@@ -110,7 +115,10 @@ def test_small_battery_depletes_with_time_and_place_reported() -> None:
     wps = np.array([[0.0, 0.0, -20.0], [300.0, 0.0, -20.0]])
     r = simulate(MissionSpec(wps), tiny, options=SimOptions(dt_s=0.005))
     assert r.outcome == "battery_depleted"
-    assert r.reason in ("battery voltage fell to the cut-off voltage", "state of charge reached 0 %")
+    assert r.reason in (
+        "battery voltage fell to the cut-off voltage",
+        "state of charge reached 0 %",
+    )
     assert 0.0 < r.flight_time_s < 300.0
     assert r.end_position_ned_m[2] < -1.0  # depleted in the air, where it happened
     assert r.min_voltage_v <= tiny.battery_cutoff_v + 0.05
@@ -128,8 +136,11 @@ def test_paper_gains_are_selectable_and_reported_honestly() -> None:
     from engine.vehicle import AutopilotParams
 
     paper = M690A.with_changes(autopilot=AutopilotParams(gains="paper"))
-    r = simulate(MissionSpec(np.array([[0.0, 0.0, -10.0]])), paper,
-                 options=SimOptions(dt_s=0.005, max_flight_time_s=60))
+    r = simulate(
+        MissionSpec(np.array([[0.0, 0.0, -10.0]])),
+        paper,
+        options=SimOptions(dt_s=0.005, max_flight_time_s=60),
+    )
     # As printed (rotor speeds in rad/s) the paper's gains do not fly this model: the run ends
     # as an outcome, not as an exception.
     assert r.outcome in ("diverged", "battery_depleted", "time_limit")

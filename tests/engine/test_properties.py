@@ -48,8 +48,13 @@ def missions(draw):
 
 
 @settings(deadline=None, max_examples=25, suppress_health_check=[HealthCheck.too_slow])
-@given(vehicle=vehicles(), mission=missions(), wind_speed=st.floats(0.0, 8.0),
-       azimuth=st.floats(0.0, 2 * math.pi), turbulence=st.booleans())
+@given(
+    vehicle=vehicles(),
+    mission=missions(),
+    wind_speed=st.floats(0.0, 8.0),
+    azimuth=st.floats(0.0, 2 * math.pi),
+    turbulence=st.booleans(),
+)
 def test_random_flights_are_physical(vehicle, mission, wind_speed, azimuth, turbulence) -> None:
     wind = WindSpec(wind_speed, azimuth, turbulence)
     r = simulate(mission, vehicle, wind, SimOptions(dt_s=0.01, output_rate_hz=5))
