@@ -1,0 +1,206 @@
+"""The dispatcher: an asyncio task of the lifespan that feeds queued jobs to the executor.
+
+A job is claimed from the database (``running``), run on a worker, and its result stored in
+one transaction. A worker that dies breaks the pool: the pool is recreated and the job is
+re-queued until it has had ``max_attempts`` runs, then failed. A job over the time limit is
+failed and the pool restarted (the other jobs it killed are re-queued without counting the
+attempt). Cancelled jobs that are running finish on their worker; their result is dropped.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import functools
+import logging
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from app import worker
+from app.errors import InvalidInputError, problem_dict
+from app.executor import JobExecutor
+from app.jobs import queue
+from app.metrics import Metrics
+from app.settings import Settings
+from engine.errors import InvalidParameterError
+
+__all__ = ["Dispatcher"]
+
+_log = logging.getLogger(__name__)
+
+
+class Dispatcher:
+    """Moves jobs from the database queue to the executor and results back.
+
+    Parameters
+    ----------
+    settings : Settings
+        Time limit, attempts, poll interval.
+    sessions : sessionmaker
+        Database sessions.
+    executor : JobExecutor
+        Where jobs run.
+    metrics : Metrics
+        Counters to update.
+    """
+
+    def __init__(self, *, settings: Settings, sessions: sessionmaker[Session],
+                 executor: JobExecutor, metrics: Metrics) -> None:  # fmt: skip
+        self.settings = settings
+        self.sessions = sessions
+        self.executor = executor
+        self.metrics = metrics
+        #: Running estimate of the engine's cost per integration step (s), for progress.
+        self.sec_per_step = 1.5e-6
+        self._inflight: dict[str, asyncio.Task[None]] = {}
+        self._done: dict[str, asyncio.Event] = {}
+        self._deliberate: set[int] = set()
+        self._wake = asyncio.Event()
+        self._task: asyncio.Task[None] | None = None
+
+    @property
+    def running(self) -> bool:
+        """The dispatch loop is alive."""
+        return self._task is not None and not self._task.done()
+
+    @property
+    def inflight(self) -> int:
+        """Jobs on workers now."""
+        return len(self._inflight)
+
+    async def start(self) -> None:
+        """Re-queue jobs left running by a previous server, then start the loop."""
+        n = await asyncio.to_thread(queue.requeue_running, self.sessions)
+        if n:
+            _log.warning("re-queued %d job(s) left running", n)
+            self.metrics.events["requeued_at_start"] += n
+        self._task = asyncio.create_task(self._loop(), name="dispatcher")
+
+    async def stop(self) -> None:
+        """Stop dispatching; jobs on workers stay ``running`` and are re-queued at next start."""
+        tasks = [t for t in (self._task, *self._inflight.values()) if t is not None]
+        for task in tasks:
+            task.cancel()
+        for task in tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+
+    def wake(self) -> None:
+        """Look at the queue now (a job was submitted)."""
+        self._wake.set()
+
+    async def wait(self, job_id: str, timeout_s: float) -> bool:
+        """Wait until ``job_id`` ends (or ``timeout_s``); returns whether it ended."""
+        event = self._done.setdefault(job_id, asyncio.Event())
+        try:
+            await asyncio.wait_for(event.wait(), timeout_s)
+        except TimeoutError:
+            return False
+        finally:
+            if job_id not in self._inflight:
+                self._done.pop(job_id, None)
+        return True
+
+    def ended(self, job_id: str) -> None:
+        """Wake whoever waits on ``job_id`` (it ended, e.g. was cancelled)."""
+        event = self._done.get(job_id)
+        if event is not None:
+            event.set()
+
+    async def _loop(self) -> None:
+        while True:
+            try:
+                await self._fill()
+            except Exception:
+                _log.exception("dispatcher iteration failed")
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._wake.wait(), self.settings.dispatch_poll_s)
+            self._wake.clear()
+
+    async def _fill(self) -> None:
+        if not self.executor.ready:
+            return
+        while len(self._inflight) < self.executor.capacity:
+            job = await asyncio.to_thread(queue.claim_next, self.sessions,
+                                          sec_per_step=self.sec_per_step)  # fmt: skip
+            if job is None:
+                return
+            task = asyncio.create_task(self._run(job), name=f"job-{job.id}")
+            self._inflight[job.id] = task
+            task.add_done_callback(functools.partial(self._finished, job.id))
+
+    def _finished(self, job_id: str, _task: asyncio.Task[None]) -> None:
+        self._inflight.pop(job_id, None)
+        self.ended(job_id)
+        self._wake.set()
+
+    def _problem(self, status: int, slug: str, title: str, detail: str,
+                 **extra: Any) -> dict[str, Any]:  # fmt: skip
+        return problem_dict(self.settings.problem_base_uri, status=status, slug=slug,
+                            title=title, detail=detail, instance=None, **extra)  # fmt: skip
+
+    async def _run(self, job: queue.ClaimedJob) -> None:
+        generation = self.executor.generation
+        try:
+            fut = self.executor.submit(worker.run_prediction, job.payload)
+            out = await asyncio.wait_for(fut, self.settings.job_time_limit_s)
+        except TimeoutError:
+            self.metrics.events["timed_out"] += 1
+            limit = self.settings.job_time_limit_s
+            await self._fail(
+                job,
+                self._problem(
+                    504,
+                    "time-limit",
+                    "Time limit exceeded",
+                    f"The run took longer than {limit:g} s.",
+                ),
+            )
+            self._deliberate.add(generation)
+            await self.executor.restart(generation)
+        except BrokenProcessPool:
+            await self._broken(job, generation)
+        else:
+            await self._store(job, out)
+
+    async def _broken(self, job: queue.ClaimedJob, generation: int) -> None:
+        if generation in self._deliberate:  # killed by us for another job's time limit
+            await asyncio.to_thread(queue.requeue, self.sessions, job.id, count_attempt=False)
+            return
+        self.metrics.events["worker_died"] += 1
+        if await self.executor.restart(generation):
+            self.metrics.events["pool_restarted"] += 1
+        if job.attempts < self.settings.max_attempts:
+            self.metrics.events["retried"] += 1
+            await asyncio.to_thread(queue.requeue, self.sessions, job.id, count_attempt=True)
+            return
+        detail = f"The worker process died during each of {job.attempts} attempt(s)."
+        await self._fail(job, self._problem(500, "worker-died", "Worker died", detail,
+                                            attempts=job.attempts))  # fmt: skip
+
+    async def _store(self, job: queue.ClaimedJob, out: dict[str, Any]) -> None:
+        err = out.get("error")
+        if err is None:
+            if await asyncio.to_thread(queue.succeed, self.sessions, job.id, out):
+                self.metrics.events["succeeded"] += 1
+                self.metrics.observe_run(float(out["run_time_s"]))
+                steps = int(out["summary"].get("steps") or 0)
+                if steps > 1000:
+                    rate = float(out["run_time_s"]) / steps
+                    self.sec_per_step = 0.7 * self.sec_per_step + 0.3 * rate
+            return
+        if err["kind"] == "invalid_parameter":
+            exc = InvalidInputError.from_engine(
+                InvalidParameterError(err["field"], err["reason"]), ["body"]
+            )
+            problem = self._problem(422, exc.slug, exc.title, exc.detail,
+                                    errors=[e.model_dump() for e in exc.errors])  # fmt: skip
+        else:
+            problem = self._problem(500, "engine-error", "Engine error", err["reason"])
+        await self._fail(job, problem)
+
+    async def _fail(self, job: queue.ClaimedJob, problem: dict[str, Any]) -> None:
+        if await asyncio.to_thread(queue.fail, self.sessions, job.id, problem):
+            self.metrics.events["failed"] += 1

@@ -1,0 +1,81 @@
+"""Job endpoints: status, listing, cancel, time series."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from enum import StrEnum
+from typing import Annotated
+
+from fastapi import APIRouter, Query
+from fastapi.responses import StreamingResponse
+
+from app.deps import DispatcherDep, SessionDep
+from app.errors import PROBLEM_JSON, Problem
+from app.jobs import service
+from app.jobs.schemas import JobPublic, JobsPublic, JobStatus, SeriesPublic
+
+__all__ = ["router"]
+
+_PROBLEMS: dict[int | str, dict[str, object]] = {
+    code: {"model": Problem, "content": {PROBLEM_JSON: {}}} for code in (404, 409, 422)
+}
+router = APIRouter(prefix="/v1/jobs", tags=["jobs"], responses=_PROBLEMS)
+
+
+class SeriesFormat(StrEnum):
+    """Encodings of a time series."""
+
+    json = "json"
+    csv = "csv"
+
+
+@router.get("", response_model=JobsPublic)
+def list_jobs(
+    session: SessionDep,
+    status: Annotated[list[JobStatus] | None, Query(description="Repeatable")] = None,
+    vehicle_id: str | None = None,
+    label: str | None = None,
+    created_after: datetime | None = None,
+    created_before: datetime | None = None,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    offset: Annotated[int, Query(ge=0)] = 0,
+) -> JobsPublic:
+    """List jobs, newest first, with paging and filters."""
+    return service.list_jobs(session=session, status=status, vehicle_id=vehicle_id, label=label,
+                             created_after=created_after, created_before=created_before,
+                             limit=limit, offset=offset)  # fmt: skip
+
+
+@router.get("/{job_id}", response_model=JobPublic)
+def get_job(job_id: str, session: SessionDep) -> JobPublic:
+    """Get a job: status, progress, timestamps, error or result."""
+    return service.get_job(session=session, job_id=job_id)
+
+
+@router.post("/{job_id}/cancel", response_model=JobPublic)
+def cancel_job(job_id: str, session: SessionDep, dispatcher: DispatcherDep) -> JobPublic:
+    """Cancel a queued or running job."""
+    job = service.cancel_job(session=session, job_id=job_id)
+    session.commit()
+    dispatcher.ended(job_id)
+    return job
+
+
+@router.get(
+    "/{job_id}/series",
+    response_model=SeriesPublic,
+    responses={200: {"content": {"text/csv": {}}}},
+)
+def get_series(
+    job_id: str,
+    session: SessionDep,
+    format: SeriesFormat = SeriesFormat.json,
+    every: Annotated[int, Query(ge=1, le=10_000, description="Keep every n-th sample")] = 1,
+) -> SeriesPublic | StreamingResponse:
+    """Get the time series of a succeeded job as JSON or CSV."""
+    if format is SeriesFormat.csv:
+        chunks = service.iter_series_csv(session=session, job_id=job_id, every=every)
+        headers = {"Content-Disposition": f'attachment; filename="{job_id}.csv"'}
+        return StreamingResponse(chunks, media_type="text/csv", headers=headers)
+    columns, rows = service.series_rows(session=session, job_id=job_id, every=every)
+    return SeriesPublic(job_id=job_id, columns=columns, rows=rows)

@@ -1,0 +1,164 @@
+"""Job use cases: read, list, cancel, and the stored time series."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Iterator
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from app.db import utcnow
+from app.errors import JobNotFoundError, JobStateError, Problem
+from app.jobs.models import Job, JobResult
+from app.jobs.schemas import TERMINAL, JobPublic, JobResultPublic, JobsPublic, JobStatus, Summary
+from app.worker import decode_series
+
+__all__ = ["cancel_job", "count_by_state", "get_job", "iter_series_csv", "job_public",
+           "list_jobs", "series_rows"]  # fmt: skip
+
+
+def _aware(t: datetime | None) -> datetime | None:
+    from datetime import UTC
+
+    return None if t is None or t.tzinfo is not None else t.replace(tzinfo=UTC)
+
+
+def _progress(job: Job) -> float | None:
+    status = JobStatus(job.status)
+    if status is JobStatus.succeeded:
+        return 100.0
+    if status is JobStatus.queued:
+        return 0.0
+    if status is not JobStatus.running:
+        return None
+    started = _aware(job.started_at)
+    if started is None or not job.expected_run_s:
+        return 0.0
+    elapsed = (utcnow() - started).total_seconds()
+    # The kernel runs to completion without reporting; this is an estimate that stops at 99.
+    return round(min(99.0, 100.0 * elapsed / job.expected_run_s), 1)
+
+
+def job_public(job: Job, result: JobResult | None = None) -> JobPublic:
+    """The API view of a job (``result`` is needed for its sample count)."""
+    url = f"/v1/jobs/{job.id}"
+    res = None
+    if job.status == JobStatus.succeeded and job.summary is not None:
+        res = JobResultPublic(
+            summary=Summary.model_validate(job.summary),
+            columns=result.columns if result else [],
+            n_samples=result.n_rows if result else 0,
+            series_url=f"{url}/series",
+            series_csv_url=f"{url}/series?format=csv",
+        )
+    return JobPublic(
+        id=job.id, kind=job.kind, status=JobStatus(job.status), label=job.label,
+        vehicle_id=job.vehicle_id, progress_pct=_progress(job), attempts=job.attempts,
+        created_at=_aware(job.created_at) or job.created_at, started_at=_aware(job.started_at),
+        finished_at=_aware(job.finished_at), run_time_s=job.run_time_s,
+        expected_steps=job.expected_steps, request=job.request,
+        error=Problem.model_validate(job.error) if job.error else None, result=res, url=url,
+    )  # fmt: skip
+
+
+def _row(session: Session, job_id: str) -> Job:
+    job = session.get(Job, job_id)
+    if job is None:
+        raise JobNotFoundError(f"No job with id {job_id!r}.")
+    return job
+
+
+def get_job(*, session: Session, job_id: str) -> JobPublic:
+    """One job."""
+    job = _row(session, job_id)
+    return job_public(job, session.get(JobResult, job_id))
+
+
+def list_jobs(*, session: Session, status: list[JobStatus] | None, vehicle_id: str | None,
+              label: str | None, created_after: datetime | None,
+              created_before: datetime | None, limit: int, offset: int) -> JobsPublic:  # fmt: skip
+    """A page of jobs, newest first, filtered."""
+    q = select(Job)
+    if status:
+        q = q.where(Job.status.in_([s.value for s in status]))
+    if vehicle_id:
+        q = q.where(Job.vehicle_id == vehicle_id)
+    if label:
+        q = q.where(Job.label == label)
+    if created_after:
+        q = q.where(Job.created_at >= created_after)
+    if created_before:
+        q = q.where(Job.created_at < created_before)
+    total = session.scalar(select(func.count()).select_from(q.subquery())) or 0
+    rows = session.scalars(q.order_by(Job.created_at.desc(), Job.id.desc())
+                           .limit(limit).offset(offset)).all()  # fmt: skip
+    results = {r.job_id: r for r in session.scalars(
+        select(JobResult).where(JobResult.job_id.in_([j.id for j in rows])))}  # fmt: skip
+    items = [job_public(j, results.get(j.id)) for j in rows]
+    return JobsPublic(items=items, total=total, limit=limit, offset=offset)
+
+
+def cancel_job(*, session: Session, job_id: str) -> JobPublic:
+    """Cancel a queued or running job (a running one's result will be dropped)."""
+    job = _row(session, job_id)
+    if JobStatus(job.status) in TERMINAL:
+        raise JobStateError(f"The job is already {job.status}.")
+    session.execute(update(Job).where(Job.id == job_id, Job.status == job.status)
+                    .values(status=JobStatus.cancelled, finished_at=utcnow()))  # fmt: skip
+    session.refresh(job)
+    return job_public(job)
+
+
+def count_by_state(*, session: Session) -> dict[str, int]:
+    """Number of jobs in each state (every state listed)."""
+    counts = {s.value: 0 for s in JobStatus}
+    for status, n in session.execute(select(Job.status, func.count()).group_by(Job.status)):
+        counts[status] = int(n)
+    return counts
+
+
+def _result(session: Session, job_id: str) -> JobResult:
+    job = _row(session, job_id)
+    if job.status != JobStatus.succeeded:
+        raise JobStateError(f"The job is {job.status}; a series exists once it succeeded.")
+    result = session.get(JobResult, job_id)
+    if result is None:  # pragma: no cover - stored in the same transaction as the status
+        raise JobStateError("The job has no stored series.")
+    return result
+
+
+def _clean(row: list[float]) -> list[float | None]:
+    return [v if math.isfinite(v) else None for v in row]
+
+
+def series_rows(*, session: Session, job_id: str, every: int = 1) -> tuple[list[str], list[Any]]:
+    """Columns and rows (every ``every``-th sample) of a succeeded job."""
+    res = _result(session, job_id)
+    data = decode_series(res.series, len(res.columns))[::every]
+    return res.columns, [_clean(r) for r in data.tolist()]
+
+
+def iter_series_csv(*, session: Session, job_id: str, every: int = 1) -> Iterator[str]:
+    """The series as CSV text, a header then chunks of rows."""
+    res = _result(session, job_id)
+    data = decode_series(res.series, len(res.columns))[::every]
+    columns = list(res.columns)
+
+    def chunks() -> Iterator[str]:
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(columns)
+        for i, row in enumerate(data.tolist()):
+            writer.writerow([repr(v) for v in row])
+            if i % 2000 == 1999:
+                yield buf.getvalue()
+                buf.seek(0)
+                buf.truncate()
+        yield buf.getvalue()
+
+    return chunks()

@@ -1,0 +1,125 @@
+"""Prediction endpoints: submit a mission for an energy prediction (a job)."""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, Header, Query, Response, UploadFile
+from pydantic import BaseModel, ValidationError
+
+from app.deps import DispatcherDep, SessionDep, SettingsDep
+from app.dispatcher import Dispatcher
+from app.errors import PROBLEM_JSON, FieldError, InvalidInputError, Problem
+from app.jobs.schemas import JobPublic
+from app.jobs.service import get_job
+from app.predictions import service
+from app.predictions.files import read_mission_file
+from app.predictions.schemas import PredictionCreate
+from app.settings import Settings
+from engine.reference import REFERENCE_MISSIONS
+
+__all__ = ["router"]
+
+_PROBLEMS: dict[int | str, dict[str, object]] = {
+    code: {"model": Problem, "content": {PROBLEM_JSON: {}}} for code in (413, 422, 429, 503)
+}
+router = APIRouter(tags=["predictions"], responses=_PROBLEMS)
+_WAIT = re.compile(r"(?:^|[;,\s])wait(?:=(\d+(?:\.\d+)?))?(?:$|[;,\s])", re.IGNORECASE)
+
+
+class ReferenceMissionPublic(BaseModel):
+    """An engine reference mission."""
+
+    name: str
+    description: str
+    waypoints: int
+
+
+def _wait_s(wait: bool, prefer: str | None, settings: Settings) -> float | None:
+    """Seconds to wait for the result (None: answer 202 at once)."""
+    match = _WAIT.search(prefer or "")
+    if match:
+        asked = float(match.group(1)) if match.group(1) else settings.sync_wait_max_s
+        return min(asked, settings.sync_wait_max_s)
+    return settings.sync_wait_max_s if wait else None
+
+
+async def _answer(body: PredictionCreate, *, session: SessionDep, settings: Settings,
+                  dispatcher: Dispatcher, response: Response, wait_s: float | None,
+                  kind: str = "prediction") -> JobPublic:  # fmt: skip
+    job = service.submit(session=session, settings=settings, body=body, kind=kind)
+    session.commit()  # stored before it is acknowledged (and before a worker can take it)
+    dispatcher.wake()
+    response.headers["Location"] = f"/v1/jobs/{job.id}"
+    response.status_code = 202
+    if wait_s is not None and job.expected_steps <= settings.sync_max_steps:
+        if await dispatcher.wait(job.id, wait_s):
+            response.status_code = 200
+            response.headers["Preference-Applied"] = "wait"
+        session.expire_all()
+    return get_job(session=session, job_id=job.id)
+
+
+@router.post(
+    "/v1/predictions",
+    response_model=JobPublic,
+    status_code=202,
+    responses={200: {"model": JobPublic, "description": "Finished while waiting"}},
+)
+async def create_prediction(
+    body: PredictionCreate,
+    session: SessionDep,
+    settings: SettingsDep,
+    dispatcher: DispatcherDep,
+    response: Response,
+    wait: Annotated[bool, Query(description="Wait for a small job to finish")] = False,
+    prefer: Annotated[str | None, Header(description="RFC 7240, e.g. 'wait=30'")] = None,
+) -> JobPublic:
+    """Submit a prediction; 202 with the job, or 200 with its result when waited for."""
+    return await _answer(body, session=session, settings=settings, dispatcher=dispatcher,
+                         response=response, wait_s=_wait_s(wait, prefer, settings))  # fmt: skip
+
+
+@router.post(
+    "/v1/predictions/upload",
+    response_model=JobPublic,
+    status_code=202,
+    responses={200: {"model": JobPublic, "description": "Finished while waiting"}},
+)
+async def create_prediction_from_file(
+    session: SessionDep,
+    settings: SettingsDep,
+    dispatcher: DispatcherDep,
+    response: Response,
+    file: Annotated[UploadFile, File(description="Mission file (JSON of NED waypoints)")],
+    request: Annotated[str, Form(description="PredictionCreate JSON without 'mission'")] = "{}",
+    wait: bool = False,
+    prefer: Annotated[str | None, Header()] = None,
+) -> JobPublic:
+    """Submit a prediction for an uploaded mission file."""
+    data = await file.read(settings.max_upload_bytes + 1)
+    mission = read_mission_file(file.filename or "", data, max_bytes=settings.max_upload_bytes)
+    try:
+        rest = json.loads(request)
+        if not isinstance(rest, dict):
+            raise InvalidInputError.at(["request"], "must be a JSON object")
+        body = PredictionCreate.model_validate({**rest, "mission": mission.model_dump()})
+    except json.JSONDecodeError as exc:
+        raise InvalidInputError.at(["request"], f"not valid JSON: {exc}") from exc
+    except ValidationError as exc:
+        errors = [FieldError(field=".".join(["request", *map(str, e["loc"])]),
+                             loc=["request", *e["loc"]], message=e["msg"], type=e["type"])
+                  for e in exc.errors()]  # fmt: skip
+        raise InvalidInputError(errors) from exc
+    return await _answer(body, session=session, settings=settings, dispatcher=dispatcher,
+                         response=response, wait_s=_wait_s(wait, prefer, settings))  # fmt: skip
+
+
+@router.get("/v1/reference-missions", response_model=list[ReferenceMissionPublic])
+def list_reference_missions() -> list[ReferenceMissionPublic]:
+    """List the engine's reference missions (usable as ``{"type": "reference"}``)."""
+    return [ReferenceMissionPublic(name=r.name, description=r.description,
+                                   waypoints=int(r.mission.waypoints_ned_m.shape[0]))
+            for r in REFERENCE_MISSIONS.values()]  # fmt: skip

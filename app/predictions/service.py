@@ -1,0 +1,207 @@
+"""Predictions: request -> validated engine inputs -> a queued job."""
+
+from __future__ import annotations
+
+import math
+import uuid
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pymap3d
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.db import utcnow
+from app.errors import InvalidInputError, QueueFullError, VehicleNotFoundError
+from app.jobs.models import Job
+from app.jobs.schemas import JobStatus
+from app.predictions.schemas import (
+    GeodeticMissionIn,
+    NedMissionIn,
+    PredictionCreate,
+    ReferenceMissionIn,
+)
+from app.settings import Settings
+from app.vehicles.service import params_from_json, resolve_vehicle
+from engine.api import SimOptions, WindSpec, nominal_duration_s
+from engine.errors import InvalidParameterError
+from engine.mission import MissionSpec, build_route
+from engine.reference import REFERENCE_MISSIONS
+from engine.vehicle import VehicleParams
+
+__all__ = ["Prepared", "mission_payload", "prepare", "submit"]
+
+#: Engine field names -> request field paths, where they differ.
+_RENAMES = {
+    "wind.from_azimuth_rad": "wind.from_deg",
+    "wind.seeds": "wind.seed",
+    "options.initial_soc": "initial_soc_pct",
+}
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """Engine inputs of a request, as the worker's JSON payload, and its size."""
+
+    payload: dict[str, Any]
+    expected_steps: int
+    vehicle_id: str | None
+
+
+def _engine_error(exc: InvalidParameterError, prefix: list[str | int]) -> InvalidInputError:
+    renamed = InvalidParameterError(_RENAMES.get(exc.field, exc.field), exc.reason)
+    return InvalidInputError.from_engine(renamed, prefix)
+
+
+def _mission(m: Any) -> tuple[MissionSpec, WindSpec | None]:
+    common = {} if isinstance(m, ReferenceMissionIn) else m.model_dump(
+        include={"cruise_speed_m_s", "waypoint_radius_m", "lookahead_m", "takeoff",
+                 "return_to_start", "land", "name"})  # fmt: skip
+    if isinstance(m, ReferenceMissionIn):
+        ref = REFERENCE_MISSIONS.get(m.name)
+        if ref is None:
+            known = ", ".join(sorted(REFERENCE_MISSIONS))
+            raise InvalidInputError.at(["body", "mission", "name"], f"unknown; one of {known}")
+        return ref.mission, ref.wind
+    if isinstance(m, NedMissionIn):
+        speeds = None if m.speeds_m_s is None else np.array(m.speeds_m_s, dtype=np.float64)
+        hold = None if m.hold_s is None else np.array(m.hold_s, dtype=np.float64)
+        return MissionSpec(np.array(m.waypoints_ned_m, dtype=np.float64), speeds_m_s=speeds,
+                           hold_s=hold, **common), None  # fmt: skip
+    assert isinstance(m, GeodeticMissionIn)
+    h = m.home
+    lat = np.array([w.lat_deg for w in m.waypoints])
+    lon = np.array([w.lon_deg for w in m.waypoints])
+    n, e, _ = pymap3d.geodetic2ned(lat, lon, np.full(lat.shape, h.alt_m), h.lat_deg, h.lon_deg,
+                                   h.alt_m)  # fmt: skip
+    # Altitudes are above home, as autopilots fly them (no Earth-curvature drop of "down").
+    d = -np.array([w.alt_m for w in m.waypoints])
+    speeds = np.array([np.nan if w.speed_m_s is None else w.speed_m_s for w in m.waypoints])
+    wps = np.column_stack([np.atleast_1d(n), np.atleast_1d(e), d])
+    return MissionSpec(wps, speeds_m_s=speeds, hold_s=np.array([w.hold_s for w in m.waypoints]),
+                       **common), None  # fmt: skip
+
+
+def mission_payload(spec: MissionSpec) -> dict[str, Any]:
+    """A :class:`MissionSpec` as JSON (NaN speeds, "use the cruise speed", become null)."""
+
+    def arr(a: np.ndarray | None) -> list[Any] | None:
+        if a is None:
+            return None
+        return [None if isinstance(v, float) and math.isnan(v) else v for v in a.tolist()]
+
+    return {
+        "waypoints_ned_m": spec.waypoints_ned_m.tolist(),
+        "cruise_speed_m_s": spec.cruise_speed_m_s,
+        "speeds_m_s": arr(spec.speeds_m_s),
+        "hold_s": arr(spec.hold_s),
+        "waypoint_radius_m": spec.waypoint_radius_m,
+        "lookahead_m": spec.lookahead_m,
+        "takeoff": spec.takeoff,
+        "return_to_start": spec.return_to_start,
+        "land": spec.land,
+        "name": spec.name,
+        "source_indices": None if spec.source_indices is None else spec.source_indices.tolist(),
+    }
+
+
+def _vehicle(session: Session | None, body: PredictionCreate) -> VehicleParams:
+    ref = body.vehicle
+    if ref.params is not None:
+        return params_from_json(ref.params, ["body", "vehicle", "params"])
+    assert ref.id is not None
+    if session is None:
+        from app.vehicles.service import PRESET_IDS
+
+        preset = PRESET_IDS.get(ref.id.lower())
+        if preset is None:
+            raise InvalidInputError.at(["body", "vehicle", "id"], "not a preset (no database)")
+        return preset
+    try:
+        return resolve_vehicle(session=session, vehicle_id=ref.id)
+    except VehicleNotFoundError as exc:
+        raise InvalidInputError.at(["body", "vehicle", "id"], exc.detail, "not_found") from exc
+
+
+def prepare(*, session: Session | None, settings: Settings, body: PredictionCreate) -> Prepared:
+    """Validate ``body`` against the engine and the service's bounds; build the payload.
+
+    ``session`` may be None (the command line's local mode): then only presets resolve.
+    """
+    try:
+        spec, ref_wind = _mission(body.mission)
+    except InvalidParameterError as exc:
+        raise _engine_error(exc, ["body", "mission"]) from exc
+    n_wp = spec.waypoints_ned_m.shape[0]
+    if n_wp > settings.max_waypoints:
+        loc: list[str | int] = ["body", "mission"]
+        raise InvalidInputError.at(loc, f"{n_wp} waypoints; at most {settings.max_waypoints}")
+    vehicle = _vehicle(session, body)
+    w, o = body.wind, body.options
+    try:
+        if w is not None:
+            seed = 23341 if w.seed is None else w.seed
+            wind = WindSpec(speed_m_s=w.speed_m_s, from_azimuth_rad=math.radians(w.from_deg),
+                            turbulence=w.turbulence, seeds=(seed, seed + 1, seed + 2))  # fmt: skip
+        else:
+            wind = ref_wind or WindSpec()
+        options = SimOptions(dt_s=o.dt_s, controller_rate_hz=o.controller_rate_hz,
+                             output_rate_hz=o.output_rate_hz,
+                             initial_soc=body.initial_soc_pct / 100.0,
+                             max_flight_time_s=o.max_flight_time_s)  # fmt: skip
+    except InvalidParameterError as exc:
+        raise _engine_error(exc, ["body"]) from exc
+    if o.output_rate_hz > settings.max_output_rate_hz:
+        raise InvalidInputError.at(["body", "options", "output_rate_hz"],
+                                   f"at most {settings.max_output_rate_hz:g} Hz")  # fmt: skip
+    nominal_s = nominal_duration_s(build_route(spec), vehicle)
+    if nominal_s > settings.max_flight_time_s:
+        raise InvalidInputError.at(["body", "mission"], f"nominal flight of {nominal_s:.0f} s; "
+                                   f"at most {settings.max_flight_time_s:.0f} s")  # fmt: skip
+    limit_s = o.max_flight_time_s or 2.0 * nominal_s + 120.0
+    if o.max_flight_time_s is not None and o.max_flight_time_s > settings.max_flight_time_s:
+        raise InvalidInputError.at(["body", "options", "max_flight_time_s"],
+                                   f"at most {settings.max_flight_time_s:.0f} s")  # fmt: skip
+    rows = limit_s * o.output_rate_hz
+    if rows > settings.max_series_rows:
+        raise InvalidInputError.at(["body", "options", "output_rate_hz"],
+                                   f"up to {rows:.0f} output samples; at most "
+                                   f"{settings.max_series_rows}")  # fmt: skip
+    payload = {
+        "mission": mission_payload(spec),
+        "vehicle": vehicle.to_dict(),
+        "wind": {
+            "speed_m_s": wind.speed_m_s,
+            "from_azimuth_rad": wind.from_azimuth_rad,
+            "turbulence": wind.turbulence,
+            "seeds": list(wind.seeds),
+        },
+        "options": {
+            "dt_s": options.dt_s,
+            "controller_rate_hz": options.controller_rate_hz,
+            "output_rate_hz": options.output_rate_hz,
+            "initial_soc": options.initial_soc,
+            "max_flight_time_s": options.max_flight_time_s,
+        },
+    }
+    return Prepared(payload, math.ceil(nominal_s / o.dt_s), body.vehicle.id)
+
+
+def submit(*, session: Session, settings: Settings, body: PredictionCreate,
+           kind: str = "prediction") -> Job:  # fmt: skip
+    """Validate and store a prediction job (``queued``); the caller commits, then wakes the
+    dispatcher."""
+    prepared = prepare(session=session, settings=settings, body=body)
+    queued = session.scalar(select(func.count()).select_from(Job)
+                            .where(Job.status == JobStatus.queued)) or 0  # fmt: skip
+    if queued >= settings.max_queued_jobs:
+        raise QueueFullError(f"{queued} jobs are waiting; retry later.",
+                             headers={"Retry-After": "5"})  # fmt: skip
+    job = Job(id=str(uuid.uuid4()), kind=kind, status=JobStatus.queued, label=body.label,
+              vehicle_id=prepared.vehicle_id, request=body.model_dump(mode="json"),
+              payload=prepared.payload, attempts=0, expected_steps=prepared.expected_steps,
+              created_at=utcnow())  # fmt: skip
+    session.add(job)
+    session.flush()
+    return job

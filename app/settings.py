@@ -1,0 +1,75 @@
+"""Service configuration, read from ``MISSION_ENERGY_*`` environment variables.
+
+Settings are injected, never global: :func:`app.main.create_app` takes a :class:`Settings`
+and stores it on ``app.state``; tests build their own with a temporary data directory.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+__all__ = ["ExecutorKind", "Settings"]
+
+
+class ExecutorKind(StrEnum):
+    """Where engine jobs run."""
+
+    #: A local pool of spawned worker processes (:class:`app.executor.LocalProcessExecutor`).
+    process = "process"
+
+
+class Settings(BaseSettings):
+    """Everything the service can be configured with (env prefix ``MISSION_ENERGY_``)."""
+
+    model_config = SettingsConfigDict(
+        env_prefix="MISSION_ENERGY_", env_ignore_empty=True, extra="ignore"
+    )
+
+    data_dir: Path = Field(
+        default=Path("data"), description="Folder of the default SQLite database."
+    )
+    database_url: str | None = Field(
+        default=None, description="SQLAlchemy URL; default: sqlite:///<data_dir>/mission-energy.db."
+    )
+    executor: ExecutorKind = ExecutorKind.process
+    worker_processes: int = Field(default=2, ge=1, le=64)
+    warm_up: bool = Field(
+        default=True, description="Run a tiny simulation in each worker at start."
+    )
+    job_time_limit_s: float = Field(
+        default=600.0, gt=0.0, description="Wall-clock limit of one run."
+    )
+    max_attempts: int = Field(
+        default=3, ge=1, le=10, description="Runs of a job whose worker died."
+    )
+    max_queued_jobs: int = Field(
+        default=200, ge=1, description="Queued jobs beyond which 429 answers."
+    )
+    dispatch_poll_s: float = Field(
+        default=0.5, gt=0.0, description="Database poll of the dispatcher."
+    )
+    sync_wait_max_s: float = Field(default=60.0, ge=0.0, description="Longest ?wait=true answer.")
+    sync_max_steps: int = Field(
+        default=3_000_000, ge=0, description="Largest job (integration steps) run with ?wait=true."
+    )
+    max_waypoints: int = Field(default=5000, ge=1, le=10_000)
+    max_flight_time_s: float = Field(
+        default=6 * 3600.0, gt=0.0, description="Longest nominal flight."
+    )
+    max_output_rate_hz: float = Field(default=100.0, gt=0.0)
+    max_series_rows: int = Field(default=1_000_000, ge=1, description="Output samples of one job.")
+    max_upload_bytes: int = Field(
+        default=2_000_000, ge=1, description="Largest mission file upload."
+    )
+    problem_base_uri: str = "https://mission-energy.dev/problems"
+
+    @property
+    def sqlalchemy_url(self) -> str:
+        """The database URL in use (the SQLite file in ``data_dir`` by default)."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'mission-energy.db').as_posix()}"

@@ -1,0 +1,61 @@
+"""Operational endpoints: health, readiness, Prometheus metrics."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from fastapi.responses import PlainTextResponse
+from pydantic import BaseModel
+from sqlalchemy import text
+
+from app.deps import SessionDep
+from app.errors import PROBLEM_JSON, NotReadyError, Problem
+from app.jobs.service import count_by_state
+
+__all__ = ["router"]
+
+router = APIRouter(tags=["system"])
+
+
+class HealthPublic(BaseModel):
+    """Liveness or readiness."""
+
+    status: str
+    workers: int | None = None
+    workers_ready: bool | None = None
+
+
+@router.get("/health", response_model=HealthPublic)
+def health() -> HealthPublic:
+    """The process answers (liveness)."""
+    return HealthPublic(status="ok")
+
+
+@router.get(
+    "/ready",
+    response_model=HealthPublic,
+    responses={503: {"model": Problem, "content": {PROBLEM_JSON: {}}}},
+)
+def ready(request: Request, session: SessionDep) -> HealthPublic:
+    """The database answers, the dispatcher runs and the workers are warm (readiness)."""
+    session.execute(text("SELECT 1"))
+    dispatcher = getattr(request.app.state, "dispatcher", None)
+    if dispatcher is None or not dispatcher.running:
+        raise NotReadyError("The job dispatcher is not running.")
+    if not dispatcher.executor.ready:
+        raise NotReadyError("The worker processes are starting.")
+    return HealthPublic(status="ready", workers=dispatcher.executor.capacity, workers_ready=True)
+
+
+@router.get("/metrics", response_class=PlainTextResponse)
+def metrics(request: Request, session: SessionDep) -> PlainTextResponse:
+    """Prometheus metrics: jobs by state, queue depth, run times, dispatcher events."""
+    counts = count_by_state(session=session)
+    dispatcher = getattr(request.app.state, "dispatcher", None)
+    executor = dispatcher.executor if dispatcher is not None else None
+    body = request.app.state.metrics.render(
+        jobs_by_state=counts,
+        queue_depth=counts.get("queued", 0),
+        workers=executor.capacity if executor else 0,
+        workers_ready=bool(executor and executor.ready),
+    )
+    return PlainTextResponse(body, media_type="text/plain; version=0.0.4")

@@ -1,0 +1,60 @@
+"""Vehicle profile I/O models.
+
+``params`` holds engine :class:`engine.vehicle.VehicleParams` fields by their engine names (SI
+units in the names, rotor speeds in rpm); fields left out take the M690A values. The engine
+validates them, and each refusal names its field (``params.mass_kg``).
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = ["VehicleCreate", "VehiclePublic", "VehicleUpdate", "VehiclesPublic"]
+
+_PARAMS_DOC = (
+    "Engine vehicle parameters by name (see engine.vehicle.VehicleParams), e.g. "
+    '{"mass_kg": 5.2, "battery_capacity_ah": 22.0, "autopilot": {"max_climb_m_s": 3.0}}. '
+    "Missing fields take the M690A values."
+)
+
+
+class VehicleCreate(BaseModel):
+    """A new vehicle profile."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=200)
+    description: str | None = Field(default=None, max_length=2000)
+    params: dict[str, Any] = Field(default_factory=dict, description=_PARAMS_DOC)
+
+
+class VehicleUpdate(BaseModel):
+    """Changes to a profile; ``params`` are merged into the stored ones."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str | None = Field(default=None, min_length=1, max_length=200)
+    description: str | None = Field(default=None, max_length=2000)
+    params: dict[str, Any] | None = Field(default=None, description=_PARAMS_DOC)
+
+
+class VehiclePublic(BaseModel):
+    """A vehicle profile with its full parameter set."""
+
+    id: str
+    name: str
+    description: str | None
+    read_only: bool
+    params: dict[str, Any]
+    created_at: datetime | None
+    updated_at: datetime | None
+
+
+class VehiclesPublic(BaseModel):
+    """All vehicles, presets first."""
+
+    items: list[VehiclePublic]
+    total: int

@@ -1,0 +1,116 @@
+"""Code that runs inside worker processes: warm-up and the prediction job.
+
+Functions here are top-level so that a spawned process can unpickle them. They take and
+return plain values (dicts, bytes); the API process does all database work.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import zlib
+from typing import Any
+
+import numpy as np
+
+from engine.api import SERIES_COLUMNS, MissionResult, SimOptions, WindSpec, simulate
+from engine.errors import InvalidParameterError
+from engine.mission import MissionSpec
+from engine.presets import M690A
+from engine.vehicle import VehicleParams
+
+__all__ = [
+    "build_inputs",
+    "decode_series",
+    "encode_series",
+    "ping",
+    "run_payload",
+    "run_prediction",
+    "warm_up",
+]
+
+_MISSION_ARRAYS = ("waypoints_ned_m", "speeds_m_s", "hold_s")
+
+
+def warm_up() -> None:
+    """Compile (or load from the numba cache) every kernel with a tiny flight, dt = 10 ms."""
+    mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
+    simulate(mission, M690A, WindSpec(speed_m_s=1.0, turbulence=True), SimOptions(dt_s=0.01))
+
+
+def ping() -> int:
+    """The worker's process id (used to check a worker is up and warm)."""
+    return os.getpid()
+
+
+def build_inputs(
+    payload: dict[str, Any],
+) -> tuple[MissionSpec, VehicleParams, WindSpec, SimOptions]:
+    """Engine objects from a job payload (raises ``InvalidParameterError``)."""
+    m = dict(payload["mission"])
+    for key in _MISSION_ARRAYS:
+        if m.get(key) is not None:  # null speeds (JSON has no NaN) become NaN: cruise speed
+            m[key] = np.array(m[key], dtype=np.float64)
+    if m.get("source_indices") is not None:
+        m["source_indices"] = np.array(m["source_indices"], dtype=np.int64)
+    mission = MissionSpec(**m)
+    vehicle = VehicleParams.from_dict(payload["vehicle"])
+    w = dict(payload["wind"])
+    w["seeds"] = tuple(int(s) for s in w["seeds"])
+    return mission, vehicle, WindSpec(**w), SimOptions(**payload["options"])
+
+
+def encode_series(series: np.ndarray) -> bytes:
+    """float64 rows, little-endian, zlib level 1."""
+    return zlib.compress(np.ascontiguousarray(series, dtype="<f8").tobytes(), 1)
+
+
+def decode_series(blob: bytes, n_columns: int) -> np.ndarray:
+    """Inverse of :func:`encode_series`."""
+    return np.frombuffer(zlib.decompress(blob), dtype="<f8").reshape(-1, n_columns)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, list):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def result_dict(result: MissionResult, run_time_s: float) -> dict[str, Any]:
+    """A result as plain values: summary (JSON-able), columns and the encoded series."""
+    summary = {k: _jsonable(v) for k, v in result.summary().items()}
+    summary["steps"] = result.steps
+    return {
+        "summary": summary,
+        "columns": list(SERIES_COLUMNS),
+        "n_rows": int(result.series.shape[0]),
+        "series": encode_series(result.series),
+        "run_time_s": run_time_s,
+        "pid": os.getpid(),
+    }
+
+
+def run_payload(payload: dict[str, Any]) -> tuple[MissionResult, float]:
+    """Simulate a payload in this process; returns the result and its run time (s)."""
+    mission, vehicle, wind, options = build_inputs(payload)
+    t0 = time.perf_counter()
+    result = simulate(mission, vehicle, wind, options)
+    return result, time.perf_counter() - t0
+
+
+def run_prediction(payload: dict[str, Any]) -> dict[str, Any]:
+    """The job function: simulate and return :func:`result_dict`.
+
+    Errors come back as values (``{"error": {...}}``): engine exceptions do not survive
+    pickling with their fields, and an unpicklable exception would break the pool.
+    """
+    try:
+        result, run_time_s = run_payload(payload)
+    except InvalidParameterError as exc:
+        return {"error": {"kind": "invalid_parameter", "field": exc.field, "reason": exc.reason}}
+    except Exception as exc:
+        return {"error": {"kind": "engine", "reason": f"{type(exc).__name__}: {exc}"}}
+    return result_dict(result, run_time_s)
