@@ -27,6 +27,7 @@ __all__ = [
     "ping",
     "run_payload",
     "run_prediction",
+    "summary_of",
     "warm_up",
 ]
 
@@ -79,12 +80,17 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def result_dict(result: MissionResult, run_time_s: float) -> dict[str, Any]:
-    """A result as plain values: summary (JSON-able), columns and the encoded series."""
+def summary_of(result: MissionResult) -> dict[str, Any]:
+    """The JSON-able summary of a result (non-finite values become null), with ``steps``."""
     summary = {k: _jsonable(v) for k, v in result.summary().items()}
     summary["steps"] = result.steps
+    return summary
+
+
+def result_dict(result: MissionResult, run_time_s: float) -> dict[str, Any]:
+    """A result as plain values: summary (JSON-able), columns and the encoded series."""
     return {
-        "summary": summary,
+        "summary": summary_of(result),
         "columns": list(SERIES_COLUMNS),
         "n_rows": int(result.series.shape[0]),
         "series": encode_series(result.series),

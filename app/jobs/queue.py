@@ -41,6 +41,8 @@ def claim_next(sessions: sessionmaker[Session], *, sec_per_step: float) -> Claim
                             .order_by(Job.created_at, Job.id).limit(1)).first()  # fmt: skip
             if job is None:
                 return None
+            # Read before the UPDATE: the session synchronises loaded rows with its values.
+            claimed = ClaimedJob(job.id, job.payload, job.attempts + 1, job.expected_steps)
             res = s.execute(
                 update(Job)
                 .where(Job.id == job.id, Job.status == JobStatus.queued)
@@ -52,7 +54,7 @@ def claim_next(sessions: sessionmaker[Session], *, sec_per_step: float) -> Claim
                 )
             )
             if res.rowcount == 1:  # type: ignore[attr-defined]
-                return ClaimedJob(job.id, job.payload, job.attempts + 1, job.expected_steps)
+                return claimed
     return None
 
 

@@ -1,0 +1,356 @@
+"""An httpx client for the mission-energy API, synchronous (:class:`Client`) and asynchronous
+(:class:`AsyncClient`), returning the service's own pydantic schemas.
+
+>>> with Client("http://localhost:8000") as api:  # doctest: +SKIP
+...     job = api.predict({"mission": {"type": "reference", "name": "long-survey"}})
+...     job = api.wait_for_job(job.id)
+...     print(job.result.summary.energy_wh)
+
+Error answers raise :class:`ApiError` carrying the problem+json body.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+import httpx
+from pydantic import BaseModel
+
+from app.jobs.schemas import TERMINAL, JobPublic, JobsPublic, JobStatus, SeriesPublic
+from app.predictions.schemas import PredictionCreate
+from app.vehicles.schemas import VehicleCreate, VehiclePublic, VehiclesPublic, VehicleUpdate
+
+__all__ = ["ApiError", "AsyncClient", "Client", "JobTimeoutError"]
+
+T = TypeVar("T")
+Body = PredictionCreate | dict[str, Any]
+
+
+class ApiError(Exception):
+    """The service answered with an error (``problem`` is its RFC 9457 body)."""
+
+    def __init__(self, status: int, problem: dict[str, Any]) -> None:
+        self.status = status
+        self.problem = problem
+        detail = problem.get("detail") or problem.get("title") or "error"
+        super().__init__(f"{status}: {detail}")
+
+
+class JobTimeoutError(TimeoutError):
+    """The job did not finish within the wait."""
+
+
+@dataclass
+class _Call(Generic[T]):
+    """One API call: request arguments and how to read the answer."""
+
+    method: str
+    url: str
+    parse: Callable[[httpx.Response], T]
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+def _check(resp: httpx.Response) -> httpx.Response:
+    if resp.status_code >= 400:
+        try:
+            problem = resp.json()
+        except ValueError:
+            problem = {"title": resp.reason_phrase, "detail": resp.text[:500]}
+        raise ApiError(resp.status_code, problem)
+    return resp
+
+
+def _model(cls: type[BaseModel]) -> Callable[[httpx.Response], Any]:
+    return lambda r: cls.model_validate(_check(r).json())
+
+
+def _json(r: httpx.Response) -> Any:
+    return _check(r).json()
+
+
+def _body(obj: BaseModel | dict[str, Any]) -> dict[str, Any]:
+    if isinstance(obj, BaseModel):
+        return obj.model_dump(mode="json", exclude_unset=True)
+    return obj
+
+
+def _predict(body: Body, wait: bool | float) -> _Call[JobPublic]:
+    headers = {}
+    if wait is not False:
+        headers["Prefer"] = "wait" if wait is True else f"wait={float(wait):g}"
+    return _Call("POST", "/v1/predictions", _model(JobPublic),
+                 {"json": _body(body), "headers": headers})  # fmt: skip
+
+
+def _jobs(status: list[JobStatus] | JobStatus | None, label: str | None, vehicle_id: str | None,
+          limit: int, offset: int) -> _Call[JobsPublic]:  # fmt: skip
+    params: dict[str, Any] = {"limit": limit, "offset": offset}
+    if status is not None:
+        params["status"] = [str(s) for s in ([status] if isinstance(status, str) else status)]
+    if label:
+        params["label"] = label
+    if vehicle_id:
+        params["vehicle_id"] = vehicle_id
+    return _Call("GET", "/v1/jobs", _model(JobsPublic), {"params": params})
+
+
+class _Calls:
+    """The API, as call descriptions shared by both clients."""
+
+    @staticmethod
+    def health() -> _Call[dict[str, Any]]:
+        return _Call("GET", "/health", _json)
+
+    @staticmethod
+    def ready() -> _Call[dict[str, Any]]:
+        return _Call("GET", "/ready", _json)
+
+    @staticmethod
+    def list_vehicles() -> _Call[VehiclesPublic]:
+        return _Call("GET", "/v1/vehicles", _model(VehiclesPublic))
+
+    @staticmethod
+    def get_vehicle(vehicle_id: str) -> _Call[VehiclePublic]:
+        return _Call("GET", f"/v1/vehicles/{vehicle_id}", _model(VehiclePublic))
+
+    @staticmethod
+    def create_vehicle(body: VehicleCreate | dict[str, Any]) -> _Call[VehiclePublic]:
+        return _Call("POST", "/v1/vehicles", _model(VehiclePublic), {"json": _body(body)})
+
+    @staticmethod
+    def update_vehicle(
+        vehicle_id: str, body: VehicleUpdate | dict[str, Any]
+    ) -> _Call[VehiclePublic]:
+        return _Call("PATCH", f"/v1/vehicles/{vehicle_id}", _model(VehiclePublic),
+                     {"json": _body(body)})  # fmt: skip
+
+    @staticmethod
+    def delete_vehicle(vehicle_id: str) -> _Call[None]:
+        return _Call("DELETE", f"/v1/vehicles/{vehicle_id}", lambda r: (_check(r), None)[1])
+
+    @staticmethod
+    def get_job(job_id: str) -> _Call[JobPublic]:
+        return _Call("GET", f"/v1/jobs/{job_id}", _model(JobPublic))
+
+    @staticmethod
+    def cancel_job(job_id: str) -> _Call[JobPublic]:
+        return _Call("POST", f"/v1/jobs/{job_id}/cancel", _model(JobPublic))
+
+    @staticmethod
+    def series(job_id: str, every: int = 1) -> _Call[SeriesPublic]:
+        return _Call("GET", f"/v1/jobs/{job_id}/series", _model(SeriesPublic),
+                     {"params": {"every": every}})  # fmt: skip
+
+    @staticmethod
+    def series_csv(job_id: str, every: int = 1) -> _Call[str]:
+        return _Call("GET", f"/v1/jobs/{job_id}/series", lambda r: _check(r).text,
+                     {"params": {"format": "csv", "every": every}})  # fmt: skip
+
+    @staticmethod
+    def reference_missions() -> _Call[list[dict[str, Any]]]:
+        return _Call("GET", "/v1/reference-missions", _json)
+
+
+def _next_poll(poll_s: float) -> float:
+    return min(poll_s * 1.5, 2.0)
+
+
+class Client:
+    """Synchronous client.
+
+    Parameters
+    ----------
+    base_url : str
+        The service root, e.g. ``"http://localhost:8000"``.
+    timeout_s : float
+        Per-request timeout.
+    transport : httpx.BaseTransport, optional
+        Custom transport (tests).
+    """
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, timeout_s: float = 60.0,
+                 transport: httpx.BaseTransport | None = None) -> None:  # fmt: skip
+        self._http = httpx.Client(base_url=base_url, timeout=timeout_s, transport=transport)
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection pool."""
+        self._http.close()
+
+    def _do(self, call: _Call[T]) -> T:
+        return call.parse(self._http.request(call.method, call.url, **call.kwargs))
+
+    def health(self) -> dict[str, Any]:
+        """GET /health."""
+        return self._do(_Calls.health())
+
+    def ready(self) -> dict[str, Any]:
+        """GET /ready (raises :class:`ApiError` 503 while not ready)."""
+        return self._do(_Calls.ready())
+
+    def list_vehicles(self) -> VehiclesPublic:
+        """All vehicles."""
+        return self._do(_Calls.list_vehicles())
+
+    def get_vehicle(self, vehicle_id: str) -> VehiclePublic:
+        """One vehicle."""
+        return self._do(_Calls.get_vehicle(vehicle_id))
+
+    def create_vehicle(self, body: VehicleCreate | dict[str, Any]) -> VehiclePublic:
+        """Create a profile."""
+        return self._do(_Calls.create_vehicle(body))
+
+    def update_vehicle(
+        self, vehicle_id: str, body: VehicleUpdate | dict[str, Any]
+    ) -> VehiclePublic:
+        """Update a profile."""
+        return self._do(_Calls.update_vehicle(vehicle_id, body))
+
+    def delete_vehicle(self, vehicle_id: str) -> None:
+        """Delete a profile."""
+        self._do(_Calls.delete_vehicle(vehicle_id))
+
+    def predict(self, body: Body, *, wait: bool | float = False) -> JobPublic:
+        """Submit a prediction; ``wait`` (True or seconds) asks the server to wait for it."""
+        return self._do(_predict(body, wait))
+
+    def get_job(self, job_id: str) -> JobPublic:
+        """One job."""
+        return self._do(_Calls.get_job(job_id))
+
+    def list_jobs(self, *, status: list[JobStatus] | JobStatus | None = None,
+                  label: str | None = None, vehicle_id: str | None = None, limit: int = 50,
+                  offset: int = 0) -> JobsPublic:  # fmt: skip
+        """A page of jobs."""
+        return self._do(_jobs(status, label, vehicle_id, limit, offset))
+
+    def cancel_job(self, job_id: str) -> JobPublic:
+        """Cancel a job."""
+        return self._do(_Calls.cancel_job(job_id))
+
+    def series(self, job_id: str, *, every: int = 1) -> SeriesPublic:
+        """A succeeded job's time series."""
+        return self._do(_Calls.series(job_id, every))
+
+    def series_csv(self, job_id: str, *, every: int = 1) -> str:
+        """A succeeded job's time series as CSV text."""
+        return self._do(_Calls.series_csv(job_id, every))
+
+    def reference_missions(self) -> list[dict[str, Any]]:
+        """The engine's reference missions."""
+        return self._do(_Calls.reference_missions())
+
+    def wait_for_job(self, job_id: str, *, timeout_s: float = 600.0,
+                     poll_s: float = 0.1) -> JobPublic:  # fmt: skip
+        """Poll until the job ends (succeeded, failed or cancelled) and return it."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            job = self.get_job(job_id)
+            if job.status in TERMINAL:
+                return job
+            if time.monotonic() > deadline:
+                raise JobTimeoutError(f"job {job_id} still {job.status} after {timeout_s:g} s")
+            time.sleep(poll_s)
+            poll_s = _next_poll(poll_s)
+
+
+class AsyncClient:
+    """Asynchronous client; the same methods as :class:`Client`, awaitable."""
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, timeout_s: float = 60.0,
+                 transport: httpx.AsyncBaseTransport | None = None) -> None:  # fmt: skip
+        self._http = httpx.AsyncClient(base_url=base_url, timeout=timeout_s, transport=transport)
+
+    async def __aenter__(self) -> AsyncClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    async def aclose(self) -> None:
+        """Close the connection pool."""
+        await self._http.aclose()
+
+    async def _do(self, call: _Call[T]) -> T:
+        return call.parse(await self._http.request(call.method, call.url, **call.kwargs))
+
+    async def health(self) -> dict[str, Any]:
+        """GET /health."""
+        return await self._do(_Calls.health())
+
+    async def ready(self) -> dict[str, Any]:
+        """GET /ready."""
+        return await self._do(_Calls.ready())
+
+    async def list_vehicles(self) -> VehiclesPublic:
+        """All vehicles."""
+        return await self._do(_Calls.list_vehicles())
+
+    async def get_vehicle(self, vehicle_id: str) -> VehiclePublic:
+        """One vehicle."""
+        return await self._do(_Calls.get_vehicle(vehicle_id))
+
+    async def create_vehicle(self, body: VehicleCreate | dict[str, Any]) -> VehiclePublic:
+        """Create a profile."""
+        return await self._do(_Calls.create_vehicle(body))
+
+    async def update_vehicle(self, vehicle_id: str,
+                             body: VehicleUpdate | dict[str, Any]) -> VehiclePublic:  # fmt: skip
+        """Update a profile."""
+        return await self._do(_Calls.update_vehicle(vehicle_id, body))
+
+    async def delete_vehicle(self, vehicle_id: str) -> None:
+        """Delete a profile."""
+        await self._do(_Calls.delete_vehicle(vehicle_id))
+
+    async def predict(self, body: Body, *, wait: bool | float = False) -> JobPublic:
+        """Submit a prediction."""
+        return await self._do(_predict(body, wait))
+
+    async def get_job(self, job_id: str) -> JobPublic:
+        """One job."""
+        return await self._do(_Calls.get_job(job_id))
+
+    async def list_jobs(self, *, status: list[JobStatus] | JobStatus | None = None,
+                        label: str | None = None, vehicle_id: str | None = None,
+                        limit: int = 50, offset: int = 0) -> JobsPublic:  # fmt: skip
+        """A page of jobs."""
+        return await self._do(_jobs(status, label, vehicle_id, limit, offset))
+
+    async def cancel_job(self, job_id: str) -> JobPublic:
+        """Cancel a job."""
+        return await self._do(_Calls.cancel_job(job_id))
+
+    async def series(self, job_id: str, *, every: int = 1) -> SeriesPublic:
+        """A succeeded job's time series."""
+        return await self._do(_Calls.series(job_id, every))
+
+    async def series_csv(self, job_id: str, *, every: int = 1) -> str:
+        """The time series as CSV text."""
+        return await self._do(_Calls.series_csv(job_id, every))
+
+    async def reference_missions(self) -> list[dict[str, Any]]:
+        """The engine's reference missions."""
+        return await self._do(_Calls.reference_missions())
+
+    async def wait_for_job(self, job_id: str, *, timeout_s: float = 600.0,
+                           poll_s: float = 0.1) -> JobPublic:  # fmt: skip
+        """Poll until the job ends and return it."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            job = await self.get_job(job_id)
+            if job.status in TERMINAL:
+                return job
+            if time.monotonic() > deadline:
+                raise JobTimeoutError(f"job {job_id} still {job.status} after {timeout_s:g} s")
+            await asyncio.sleep(poll_s)
+            poll_s = _next_poll(poll_s)
