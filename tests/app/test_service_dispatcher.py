@@ -7,8 +7,6 @@ import os
 import signal
 import time
 
-import pytest
-
 from tests.conftest import running
 
 LONG = {"mission": {"type": "reference", "name": "long-survey"}, "options": {"dt_s": 0.001}}
