@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import os
 import time
-import zlib
 from typing import Any
 
 import numpy as np
@@ -63,13 +62,13 @@ def build_inputs(
 
 
 def encode_series(series: np.ndarray) -> bytes:
-    """float64 rows, little-endian, zlib level 1."""
-    return zlib.compress(np.ascontiguousarray(series, dtype="<f8").tobytes(), 1)
+    """float64 rows, little-endian (uncompressed: zlib saves ~10 % and costs ~100 ms)."""
+    return np.ascontiguousarray(series, dtype="<f8").tobytes()
 
 
 def decode_series(blob: bytes, n_columns: int) -> np.ndarray:
     """Inverse of :func:`encode_series`."""
-    return np.frombuffer(zlib.decompress(blob), dtype="<f8").reshape(-1, n_columns)
+    return np.frombuffer(blob, dtype="<f8").reshape(-1, n_columns)
 
 
 def _jsonable(value: Any) -> Any:

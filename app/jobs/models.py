@@ -39,7 +39,7 @@ class Job(Base):
 
 
 class JobResult(Base):
-    """The time series of a finished job: float64 rows, zlib-compressed."""
+    """The time series of a finished job: float64 rows, little-endian."""
 
     __tablename__ = "job_results"
 
