@@ -88,7 +88,8 @@ def test_sync_client_wait_for_job_times_out_and_parses_errors():
         calls.append(request.url.path)
         if request.url.path.endswith("/missing"):
             return httpx.Response(404, json={"title": "Job not found", "status": 404})
-        job = {"id": "j", "kind": "prediction", "status": "running", "label": None,
+        job: dict[str, object] = {
+               "id": "j", "kind": "prediction", "status": "running", "label": None,
                "vehicle_id": None, "progress_pct": 50.0, "attempts": 1,
                "created_at": "2025-01-01T00:00:00Z", "started_at": None, "finished_at": None,
                "run_time_s": None, "expected_steps": 10, "request": {}, "error": None,

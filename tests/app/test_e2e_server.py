@@ -93,6 +93,7 @@ def test_long_mission_through_http_equals_engine(data_dir, capsys):
     assert server.proc.returncode in (0, -signal.SIGTERM)  # uvicorn re-raises SIGTERM
     ref = REFERENCE_MISSIONS["long-survey"]
     expected = simulate(ref.mission, M690A, ref.wind, FAST_OPTIONS)
+    assert job.result is not None
     summary = job.result.summary
     assert summary.energy_j == expected.energy_j
     assert summary.flight_time_s == expected.flight_time_s

@@ -72,17 +72,16 @@ async def test_job_over_time_limit_fails_and_pool_recovers(settings_factory):
 
 async def test_queue_full_answers_429(settings_factory):
     async with running(settings_factory(max_queued_jobs=2), ready=False) as svc:
-        # Submitted before the workers are warm: they stay queued.
-        codes = [(await svc.client.post("/v1/predictions", json=SHORT)).status_code
-                 for _ in range(3)]  # fmt: skip
-        assert codes[:2] == [202, 202]
-        if codes[2] != 429:  # the worker may have taken one already
-            codes.append((await svc.client.post("/v1/predictions", json=SHORT)).status_code)
-        assert codes[-1] == 429
-        r = await svc.client.post("/v1/predictions", json=SHORT)
-        if r.status_code == 429:
-            assert r.headers["retry-after"] == "5"
-            assert r.json()["type"].endswith("/queue-full")
+        # Submitted while the worker is still starting (spawn + numba import: > 1 s): they stay
+        # queued, and the third finds the queue full.
+        codes = []
+        for _ in range(3):
+            r = await svc.client.post("/v1/predictions", json=SHORT)
+            codes.append(r.status_code)
+        assert codes == [202, 202, 429]
+        assert r.headers["retry-after"] == "5"
+        assert r.json()["type"].endswith("/queue-full")
+        assert r.headers["content-type"] == "application/problem+json"
 
 
 async def test_restart_requeues_running_jobs_and_all_finish(settings_factory):
