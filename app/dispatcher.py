@@ -159,7 +159,7 @@ class Dispatcher:
                 ),
             )
             self._deliberate.add(generation)
-            await self.executor.restart(generation)
+            await self._restart(generation)
         except BrokenProcessPool:
             await self._broken(job, generation)
         else:
@@ -170,7 +170,7 @@ class Dispatcher:
             await asyncio.to_thread(queue.requeue, self.sessions, job.id, count_attempt=False)
             return
         self.metrics.events["worker_died"] += 1
-        if await self.executor.restart(generation):
+        if await self._restart(generation):
             self.metrics.events["pool_restarted"] += 1
         if job.attempts < self.settings.max_attempts:
             self.metrics.events["retried"] += 1
@@ -179,6 +179,13 @@ class Dispatcher:
         detail = f"The worker process died during each of {job.attempts} attempt(s)."
         await self._fail(job, self._problem(500, "worker-died", "Worker died", detail,
                                             attempts=job.attempts))  # fmt: skip
+
+    async def _restart(self, generation: int) -> bool:
+        try:
+            return await self.executor.restart(generation)
+        except Exception:  # the job's outcome is still recorded; readiness shows the pool
+            _log.exception("worker pool restart failed")
+            return False
 
     async def _store(self, job: queue.ClaimedJob, out: dict[str, Any]) -> None:
         err = out.get("error")
