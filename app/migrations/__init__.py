@@ -1,0 +1,1 @@
+"""Alembic migrations of the service schema (run by app.db.migrate)."""
