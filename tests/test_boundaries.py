@@ -37,4 +37,4 @@ def test_engine_public_surface_is_deliberate() -> None:
         for n, v in vars(engine).items()
         if not n.startswith("_") and not isinstance(v, ModuleType)
     )
-    assert engine.__all__ == exported
+    assert sorted(engine.__all__) == exported
