@@ -11,17 +11,33 @@ hash of the kernels' source files (this one and ``engine/core/``, the only place
 live: a test checks it); editing any of them moves the cache to a new folder.
 The root is ``$NUMBA_CACHE_DIR`` when set (CI sets a fresh one), else
 ``$XDG_CACHE_HOME/mission-energy/numba`` (``~/.cache/...``).
+
+Several processes may compile into one cache folder at once (the server's warm-up compiles the
+kernels in parallel, ``app.system.warmup``). Numba writes each file atomically (tmp + rename),
+but it adds a signature to a function's index by read-modify-write: two processes saving two
+signatures of one function (``derivatives`` with 1 and with 16 lanes) at the same time both
+read the old index, both pick the same data file name, and the last writer wins: one signature
+is lost and the index may point at the other one's machine code. :func:`_locked_save` holds an
+exclusive ``flock`` on the folder's lock file around that read-modify-write (numba 0.68.1's
+``IndexDataCacheFile.save``); loading takes no lock (the files it reads are replaced whole).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
 import numba
+from numba.core import caching
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover (Windows: numba's unlocked save, one compiler at a time)
+    fcntl = None  # type: ignore[assignment]
 
 __all__ = ["cache_dir", "njit"]
 
@@ -58,6 +74,35 @@ def cache_dir() -> Path:
 
 
 numba.config.CACHE_DIR = str(cache_dir())  # type: ignore[attr-defined]
+
+#: The lock file of a cache folder (one per folder numba writes in).
+LOCK_NAME = ".index.lock"
+
+_unlocked_save: Callable[[Any, Any, Any], None] = caching.IndexDataCacheFile.save
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: str) -> Iterator[None]:
+    if fcntl is None:  # pragma: no cover
+        yield
+        return
+    os.makedirs(folder, exist_ok=True)
+    fd = os.open(os.path.join(folder, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _locked_save(self: caching.IndexDataCacheFile, key: Any, data: Any) -> None:
+    """``IndexDataCacheFile.save`` under the folder's lock (see the module's docstring)."""
+    with _folder_lock(self._cache_path):
+        _unlocked_save(self, key, data)
+
+
+if getattr(caching.IndexDataCacheFile.save, "__name__", "") != "_locked_save":
+    caching.IndexDataCacheFile.save = _locked_save  # type: ignore[method-assign]
 
 #: Fast-math flags that keep results deterministic on a given machine and keep NaN/Inf checks
 #: meaningful (no ``nnan``/``ninf``: divergence is detected with ``isfinite``): reciprocal
