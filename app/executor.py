@@ -34,7 +34,7 @@ from typing import Any, Protocol
 from app import worker
 from app.settings import ExecutorKind, Settings
 from app.shm import ProgressBlock, sweep_stale
-from app.system import kernels
+from app.system import kernels, warmup
 
 __all__ = ["COMPILING", "LOADING", "STARTING", "JobExecutor", "LocalProcessExecutor", "LocalRun",
            "RunHandle", "make_executor"]  # fmt: skip
@@ -145,10 +145,11 @@ class LocalProcessExecutor:
         Run :func:`app.worker.warm_up` as each worker's initializer.
 
     Kernels are compiled once, not once per worker: at :meth:`start`, when the numba cache is
-    cold (:func:`app.system.kernels.inspect_cache`), one process compiles them into the cache
-    first, then the workers start and load them (about a second each). The log says which
-    (``compiling kernels (first start; about N s)`` or ``loading compiled kernels``) and then
-    ``workers ready in X s``; :attr:`phase` tells ``/ready`` meanwhile.
+    cold (:func:`app.system.kernels.inspect_cache`), one process per CPU compiles them into the
+    cache first, the kernel groups (:mod:`app.system.warmup`) shared out among them, then the
+    workers start and load them (about a second each). The log says which (``compiling kernels
+    in N processes (first start; about N s)``, a line per group, or ``loading compiled
+    kernels``) and then ``workers ready in X s``; :attr:`phase` tells ``/ready`` meanwhile.
     """
 
     kind = "process"
@@ -186,11 +187,13 @@ class LocalProcessExecutor:
         """Workers are up and warm."""
         return self._ready and self._pool is not None
 
-    def _new_pool(self, processes: int | None = None) -> ProcessPoolExecutor:
+    def _new_pool(self, processes: int | None = None, *,
+                  warm_up: bool | None = None) -> ProcessPoolExecutor:  # fmt: skip
         # Workers exit when this process dies (app.lifeline), then warm the kernels if asked.
+        warm = self._warm_up if warm_up is None else warm_up
         return ProcessPoolExecutor(processes or self.capacity, mp_context=mp.get_context("spawn"),
                                    initializer=worker.init_worker,
-                                   initargs=(os.getpid(), self._warm_up))  # fmt: skip
+                                   initargs=(os.getpid(), warm))  # fmt: skip
 
     async def _fill(self, pool: ProcessPoolExecutor) -> list[dict[str, Any]]:
         """Start every worker and wait until each one is warm; their :func:`worker_report`.
@@ -210,23 +213,32 @@ class LocalProcessExecutor:
             await asyncio.sleep(0.05)
 
     async def _compile_once(self, state: kernels.CacheState) -> None:
-        """Warm ONE process on the cold cache (it writes every kernel there), then end it."""
+        """Compile every kernel group (:mod:`app.system.warmup`) into the cold cache, in one
+        process per CPU at once, then end those processes."""
+        n = warmup.compile_processes()
         self.phase = COMPILING
-        self.phase_detail = f"compiling kernels (first start; about {state.estimate_s:.0f} s)"
-        _log.info("%s in one process; the workers then load them from %s",
-                  self.phase_detail, state.folder)  # fmt: skip
+        self.phase_detail = (f"compiling kernels in {n} process{'es' if n > 1 else ''} (first "
+                             f"start; about {state.estimate_s:.0f} s)")  # fmt: skip
+        _log.info("%s; the workers then load them from %s", self.phase_detail, state.folder)
         t0 = time.monotonic()
-        pool = self._warming = self._new_pool(1)
+        pool = self._warming = self._new_pool(n, warm_up=False)
         try:
-            report = await asyncio.get_running_loop().run_in_executor(pool, kernels.worker_report)
+            reports = await asyncio.gather(*[asyncio.wrap_future(f) for f in
+                                             warmup.compile_groups(pool)])  # fmt: skip
         finally:
             self._warming = None
             await asyncio.to_thread(self._kill, pool)
         compile_s = time.monotonic() - t0
-        await asyncio.to_thread(kernels.record_compile, state, compile_s, report)
-        _log.info("kernels compiled in %.1f s by process %d (%d kernel signatures compiled, %d "
-                  "loaded from the cache)", compile_s, report["pid"], report["compiled"],
-                  report["loaded"])  # fmt: skip
+        for r in reports:
+            _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures "
+                      "compiled, %d loaded from the cache)", r["group"], r["seconds"], r["pid"],
+                      r["compiled"], r["loaded"])  # fmt: skip
+        total = warmup.summarize(reports)
+        await asyncio.to_thread(kernels.record_compile, state, compile_s, total)
+        _log.info("kernels compiled in %.1f s by %d processes (%d kernel signatures compiled, "
+                  "%d loaded from an earlier cache, %d shared between them)", compile_s,
+                  total["processes"], total["compiled"], total["loaded"],
+                  total["shared"])  # fmt: skip
 
     async def _prepare_cache(self) -> kernels.CacheState | None:
         """Compile the kernels once if the cache is cold; None: no usable cache."""
@@ -243,7 +255,7 @@ class LocalProcessExecutor:
             try:
                 await self._compile_once(state)
             except Exception:  # e.g. the process died: the workers compile, each for itself
-                _log.exception("compiling the kernels in one process failed")
+                _log.exception("compiling the kernels in the warm-up processes failed")
                 return None
         self.phase, self.phase_detail = LOADING, "loading compiled kernels"
         _log.info("loading compiled kernels from %s into %d workers", state.folder,

@@ -14,8 +14,6 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 # The feature jobs modules, imported here and only here: importing them registers their job
 # functions (@job), so a spawned or Dask worker has the whole registry before its first job.
 import app.calibration.jobs
@@ -25,7 +23,7 @@ import app.predictions.jobs
 import app.sweeps.jobs  # noqa: F401
 from app.jobs.registry import JobKind, error_of, resolve
 from app.lifeline import die_with_parent
-from engine import LANES, M690A, MissionSpec, SimOptions, WindSpec, simulate, simulate_batch
+from app.system.warmup import warm_all
 
 __all__ = ["JobCall", "init_worker", "ping", "run_job", "warm_up"]
 
@@ -38,12 +36,10 @@ def init_worker(parent_pid: int, warm: bool) -> None:
 
 
 def warm_up() -> None:
-    """Compile (or load from the numba cache) every kernel with a tiny flight, dt = 10 ms."""
-    mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
-    wind = WindSpec(speed_m_s=1.0, turbulence=True)
-    simulate(mission, M690A, wind, SimOptions(dt_s=0.01))
-    # LANES runs: the block kernel that flies batches side by side.
-    simulate_batch(mission, [M690A] * LANES, [wind] * LANES, SimOptions(dt_s=0.01), threads=1)
+    """Compile (or load from the numba cache) every kernel a request can reach: one tiny call
+    of each group of :mod:`app.system.warmup` (single run with its go / no-go, block of lanes,
+    open loop)."""
+    warm_all()
 
 
 def ping() -> int:

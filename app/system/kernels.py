@@ -3,8 +3,9 @@
 Every kernel is compiled with ``cache=True`` (:mod:`engine._jit`): the first process that runs
 a kernel compiles it (tens of seconds for all of them) and writes the machine code under
 :func:`engine._jit.cache_dir`; a later process loads it in about a second. The local executor
-uses this to compile once (:class:`app.executor.LocalProcessExecutor`): on a cold cache it warms
-ONE process first and then starts the workers, which load what that process wrote.
+uses this to compile once (:class:`app.executor.LocalProcessExecutor`): on a cold cache it
+compiles the kernels in a few processes at once, one per CPU (:mod:`app.system.warmup`), and
+then starts the workers, which load what those processes wrote.
 
 Cold or warm is told by a marker written in the cache folder once a warm-up has finished
 (:func:`marker_path`): the compile time it took, and what numba keys its cache on besides the
@@ -93,13 +94,15 @@ def _read(path: Path) -> dict[str, Any] | None:
 
 
 def _estimate_s(folder: Path) -> float:
-    """The compile time of the most recent marker there or beside ``folder`` (other engines)."""
+    """The compile time of the most recent FULL compile there or beside ``folder`` (other
+    engines): a warm-up that loaded kernels an earlier one had left measured only the rest."""
     markers = []
     with contextlib.suppress(OSError):
         markers = sorted(folder.parent.glob(f"*/{MARKER}*.json"), key=lambda p: p.stat().st_mtime)
     for path in reversed(markers):
         marker = _read(path)
-        if marker and isinstance(marker.get("compile_s"), (int, float)):
+        if marker and marker.get("full") is True and isinstance(marker.get("compile_s"),
+                                                                 (int, float)):  # fmt: skip
             return float(marker["compile_s"])
     return DEFAULT_COMPILE_S
 
@@ -121,8 +124,16 @@ def inspect_cache() -> CacheState:
 
 
 def record_compile(state: CacheState, compile_s: float, report: dict[str, Any]) -> None:
-    """Write the marker: the cache of ``state.folder`` is warm (atomically: tmp + rename)."""
+    """Write the marker: the cache of ``state.folder`` is warm (atomically: tmp + rename).
+
+    ``report``: the warm-up's totals (``app.system.warmup.summarize``): signatures
+    ``compiled``, ``loaded`` from what the cache held before, ``shared`` between its processes,
+    ``full`` (nothing loaded from before: ``compile_s`` measured a whole compile, which
+    :func:`inspect_cache` may then give as the next estimate) and ``processes``.
+    """
     body = {"compile_s": round(compile_s, 1), "compiled": report.get("compiled"),
+            "loaded": report.get("loaded"), "shared": report.get("shared"),
+            "full": report.get("full") is True, "processes": report.get("processes"),
             "identity": _identity()}  # fmt: skip
     fd, tmp = tempfile.mkstemp(dir=state.folder, prefix=".marker-")
     try:
@@ -135,12 +146,15 @@ def record_compile(state: CacheState, compile_s: float, report: dict[str, Any]) 
         raise
 
 
-def worker_report() -> dict[str, Any]:
+def worker_report(keys: bool = False) -> dict[str, Any]:
     """In a worker: its pid, numba cache folder, and the kernel signatures it compiled and
-    loaded from the cache since it started (numba's per-dispatcher cache hits and misses)."""
+    loaded from the cache since it started (numba's per-dispatcher cache hits and misses);
+    with ``keys``, also which (``compiled_keys``, ``loaded_keys``: ``module.function(types)``).
+    """
     from numba.core.dispatcher import Dispatcher
 
-    compiled = loaded = 0
+    compiled: list[str] = []
+    loaded: list[str] = []
     seen: set[int] = set()
     for name, module in list(sys.modules.items()):
         if not (name == "engine" or name.startswith("engine.")) or module is None:
@@ -149,7 +163,13 @@ def worker_report() -> dict[str, Any]:
             if isinstance(value, Dispatcher) and id(value) not in seen:
                 seen.add(id(value))
                 stats = value.stats
-                compiled += sum(stats.cache_misses.values())
-                loaded += sum(stats.cache_hits.values())
+                fn = f"{value.py_func.__module__}.{value.py_func.__qualname__}"
+                for counter, into in ((stats.cache_misses, compiled), (stats.cache_hits, loaded)):
+                    for sig, n in counter.items():
+                        into.extend([f"{fn}{sig}"] * n)
     folder = str(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
-    return {"pid": os.getpid(), "cache_dir": folder, "compiled": compiled, "loaded": loaded}
+    report: dict[str, Any] = {"pid": os.getpid(), "cache_dir": folder,
+                              "compiled": len(compiled), "loaded": len(loaded)}  # fmt: skip
+    if keys:
+        report["compiled_keys"], report["loaded_keys"] = compiled, loaded
+    return report

@@ -1,31 +1,47 @@
-"""A first start compiles the kernels once and says so (issue 14 item 6, issue 15).
+"""A first start compiles the kernels once, in parallel, and says so (issues 14 and 15).
 
 A real ``mission-energy serve`` with two workers on an empty ``NUMBA_CACHE_DIR`` (a fresh
-clone): the log says ``compiling kernels`` then ``workers ready``, ``/ready`` is 503 "workers
-warming up" until then and 200 after, and only one process compiled: each worker reports
-(numba's dispatcher cache statistics, :func:`app.system.kernels.worker_report`) that it loaded
-every kernel from the cache and compiled none. With the old start, where each worker compiled
-for itself, the workers report compiled signatures and the lines are missing. A second start on
-the same cache loads and compiles nothing.
+clone): the log says ``compiling kernels in N processes`` (one per CPU), a line per kernel
+group (``app.system.warmup.GROUPS``) naming the process that compiled it, then ``workers
+ready``; ``/ready`` is 503 "workers warming up" until then and 200 after. Only the warm-up
+processes compiled: each worker reports (numba's dispatcher cache statistics,
+:func:`app.system.kernels.worker_report`) that it loaded every kernel from the cache and
+compiled none, and the marker records a full compile (nothing loaded from before). With the
+old start, where each worker compiled for itself, the workers report compiled signatures and
+the lines are missing. A second start on the same cache loads and compiles nothing, and a fresh
+worker on that cache then serves requests reaching every kernel (a prediction with its go /
+no-go and point of no return, a batch of 20 runs at another step, an open-loop replay) without
+compiling anything.
 """
 
 from __future__ import annotations
 
+import json
+import multiprocessing as mp
+import os
 import re
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 
+from app import worker
+from app.system import kernels, warmup
 from tests.app.servers import Server
+from tests.app.test_job_boundary import OLD_PAYLOAD
 
 pytestmark = pytest.mark.slow
 
 _WORKER = re.compile(r"worker (\d+) warm: (\d+) kernel signatures loaded from the cache, (\d+) "
                      r"compiled")  # fmt: skip
-_COMPILED = re.compile(r"kernels compiled in [\d.]+ s by process (\d+) \((\d+) kernel signatures")
+_GROUP = re.compile(r"kernel group (\w+) compiled in [\d.]+ s by process (\d+) \((\d+) kernel "
+                    r"signatures compiled, (\d+) loaded from the cache\)")  # fmt: skip
+_COMPILED = re.compile(r"kernels compiled in [\d.]+ s by (\d+) processes \((\d+) kernel signatures "
+                       r"compiled, (\d+) loaded from an earlier cache")  # fmt: skip
 
 
 def _serve_until_ready(tmp: Path, cache: Path, name: str) -> tuple[list[dict[str, Any]], str]:
@@ -60,30 +76,74 @@ def _workers(log: str) -> dict[int, tuple[int, int]]:
             _WORKER.findall(log)}  # fmt: skip
 
 
-def test_first_start_compiles_once_and_says_so(tmp_path: Path) -> None:
+def _requests() -> dict[str, Any]:
+    """In a fresh worker: requests that reach every kernel; then what this process compiled."""
+    from engine import M690A, MissionSpec, SimOptions, WindSpec, open_loop_power, simulate_batch
+
+    result = worker.run_job("prediction", {**OLD_PAYLOAD, "point_of_no_return": True})
+    assert "error" not in result and result["summary"]["outcome"] == "completed", result
+    mission = MissionSpec(np.array([[0.0, 0.0, -5.0], [20.0, 0.0, -5.0]]))
+    winds = [WindSpec(speed_m_s=3.0, turbulence=i % 2 == 0, seeds=(i, i + 1, i + 2))
+             for i in range(20)]  # fmt: skip
+    batch = simulate_batch(mission, [M690A] * 20, winds, SimOptions(dt_s=0.002), threads=2)
+    assert len(batch) == 20  # one block of 16 and 4 runs alone (engine.batch.work_plan)
+    n = 400
+    t = np.arange(n) * 0.05
+    euler = np.column_stack([0.02 * np.sin(t), 0.03 * np.cos(t), 0.1 * t])
+    vel = np.column_stack([5.0 * np.ones(n), np.zeros(n), -0.5 * np.sin(t)])
+    replay = open_loop_power(t, euler, vel, M690A, wind_ned_m_s=(1.0, 2.0, 0.0),
+                             airborne=t > 1.0, initial_soc=0.9, moments=False)  # fmt: skip
+    assert np.isfinite(replay.total_energy_j)
+    return kernels.worker_report(keys=True)
+
+
+def test_first_start_compiles_once_and_says_so(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     cache = tmp_path / "numba-cache"  # empty: nothing compiled yet
+    n_compilers = warmup.compile_processes()
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "cold")
     assert not_ready, "no 503 seen while the kernels compiled"
     for body in not_ready:
         assert body["status"] == 503 and body["state"] == "warming_up", body
         assert body["detail"].startswith("workers warming up: "), body
-    assert any(b["phase"] == "compiling_kernels" and "compiling kernels (first start; about"
-               in b["detail"] for b in not_ready), not_ready  # fmt: skip
+    plural = "es" if n_compilers > 1 else ""
+    detail = f"compiling kernels in {n_compilers} process{plural} (first start; about"
+    assert any(b["phase"] == "compiling_kernels" and detail in b["detail"]
+               for b in not_ready), not_ready  # fmt: skip
 
-    compiling = log.index("compiling kernels (first start; about")
+    compiling = log.index(detail)
     assert compiling < log.index("workers ready in"), log
-    compilers = _COMPILED.findall(log)
-    assert len(compilers) == 1, log
-    compiler_pid, compiled = int(compilers[0][0]), int(compilers[0][1])
-    assert compiled > 0, log
+    groups = {g: (int(pid), int(c), int(n)) for g, pid, c, n in _GROUP.findall(log)}
+    assert set(groups) == set(warmup.GROUPS), log
+    compiler_pids = {pid for pid, _, _ in groups.values()}
+    assert len(compiler_pids) == n_compilers, log  # compiled in parallel, one process per CPU
+    assert all(c > 0 for _, c, _ in groups.values()), log
+    (total,) = _COMPILED.findall(log)
+    assert int(total[0]) == n_compilers and int(total[1]) == sum(c for _, c, _ in groups.values())
+    assert int(total[2]) == 0, log  # nothing was in the cache before
     workers = _workers(log)
-    assert len(workers) == 2 and compiler_pid not in workers, log
+    assert len(workers) == 2 and not compiler_pids & set(workers), log
     for loaded, compiled_by_worker in workers.values():  # every kernel loaded, none compiled
         assert compiled_by_worker == 0 and loaded > 0, log
+    (folder,) = [p for p in cache.iterdir() if p.is_dir()]
+    (marker_file,) = folder.glob(f"{kernels.MARKER}-*.json")
+    marker = json.loads(marker_file.read_text())
+    assert marker["full"] is True and marker["loaded"] == 0, marker
+    assert marker["compiled"] == int(total[1]) and marker["processes"] == n_compilers, marker
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "warm")
     assert "loading compiled kernels" in log and "compiling kernels" not in log, log
     assert all(b["phase"] in ("starting_workers", "loading_kernels") for b in not_ready)
     workers = _workers(log)
     assert len(workers) == 2 and all(c == 0 and n > 0 for n, c in workers.values()), log
+
+    # A fresh worker on that cache, warmed as the server warms its workers: no request compiles.
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))  # the spawned worker inherits it
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"),
+                             initializer=worker.init_worker, initargs=(os.getpid(), True)) as pool:
+        after = pool.submit(_requests).result(timeout=600)
+    assert after["cache_dir"].startswith(str(cache)), after
+    assert after["compiled"] == 0, after["compiled_keys"]
+    assert after["loaded"] > 0, after

@@ -7,8 +7,15 @@ Cold start: ``mission-energy serve`` with 2 workers and ``NUMBA_CACHE_DIR`` a fr
 folder (as on a fresh clone), from the process start until ``/ready`` answers 200 (polled every
 0.1 s); warm start: the same again on the cache the cold start filled.
 
+Compile profile (``--compile-profile``): where a cold start's compile goes. In a fresh
+interpreter on an empty ``NUMBA_CACHE_DIR``: the imports a warm-up process pays, then each kernel
+group of ``app.system.warmup`` one after another (wall and CPU seconds, signatures compiled);
+then the same groups in ``compile_processes()`` processes at once, as the server does, on
+another empty cache.
+
 Run: ``python tests/benchmarks/bench_service.py [--dt 0.01] [--jobs 8] [--json]
-[--start-only]`` (or ``pytest -m benchmark tests/benchmarks/bench_service.py -s``).
+[--start-only] [--compile-profile]`` (or ``pytest -m benchmark tests/benchmarks/bench_service.py
+-s``).
 """
 
 from __future__ import annotations
@@ -114,6 +121,57 @@ def start_times(workers: int = 2) -> dict[str, float]:
     return out
 
 
+_PROFILE = """
+import json, sys, time
+t0, c0 = time.perf_counter(), time.process_time()
+import numpy, numba  # noqa: E401
+t1 = time.perf_counter()
+import engine
+t2 = time.perf_counter()
+import app.worker
+from app.system import warmup
+out = {"import_numpy_numba_s": t1 - t0, "import_engine_s": t2 - t1,
+       "import_app_worker_s": time.perf_counter() - t2,
+       "import_cpu_s": time.process_time() - c0, "groups": {}}
+for name in warmup.GROUPS:
+    c = time.process_time()
+    r = warmup.warm_group(name)
+    out["groups"][name] = {"wall_s": r["seconds"], "cpu_s": time.process_time() - c,
+                           "compiled": r["compiled"], "loaded": r["loaded"]}
+print(json.dumps(out))
+"""
+
+
+def compile_profile() -> dict[str, object]:
+    """The imports and each kernel group's first call one after another in one fresh process
+    (empty cache), then all groups in parallel processes as the server compiles them."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from app.system import warmup
+
+    out: dict[str, object] = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        done = subprocess.run([sys.executable, "-c", _PROFILE], env=env, check=True,
+                              capture_output=True, text=True)  # fmt: skip
+        out["sequential"] = json.loads(done.stdout.strip().splitlines()[-1])
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["NUMBA_CACHE_DIR"] = cache  # the spawned processes inherit it
+        n = warmup.compile_processes()
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(n, mp_context=mp.get_context("spawn")) as pool:
+            reports = [f.result() for f in warmup.compile_groups(pool)]
+        out["parallel"] = {"processes": n, "wall_s": time.perf_counter() - t0,
+                           "groups": {r["group"]: {"pid": r["pid"], "wall_s": r["seconds"],
+                                                   "cpu_s": r["cpu_s"],
+                                                   "compiled": r["compiled"],
+                                                   "loaded": r["loaded"]} for r in reports},
+                           **warmup.summarize(reports)}  # fmt: skip
+        del os.environ["NUMBA_CACHE_DIR"]
+    return out
+
+
 def _load_average() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
@@ -178,8 +236,16 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object only")
     parser.add_argument("--start-only", action="store_true",
                         help="only the cold and warm start times")  # fmt: skip
+    parser.add_argument("--compile-profile", action="store_true",
+                        help="only where a cold compile's time goes (JSON)")  # fmt: skip
     a = parser.parse_args()
     load_before = _load_average()
+    if a.compile_profile:
+        profile = compile_profile()
+        profile["load_average"], profile["load_average_after"] = load_before, _load_average()
+        profile["cpus"] = os.cpu_count()
+        print(json.dumps(profile, indent=1))
+        return
     figures: dict[str, object] = dict(start_times())
     if not a.json:
         print(f"serve -> /ready 200, 2 workers: cold (empty numba cache) "

@@ -1,0 +1,125 @@
+"""Warming the numba kernels: every kernel a request can reach, in groups that compile apart.
+
+A request reaches three groups of compiled entry points (``engine.core``):
+
+- ``block``: ``fly_block``, the 16-lane block kernel (batches, Monte-Carlo, sweeps, the point
+  of no return);
+- ``single``: ``fly``, one run alone (every prediction, a batch's left-over runs), the
+  turbulence filter ``dryden_series``, and ``hover_power`` and ``hover_discharge`` (every
+  prediction's go / no-go, ``engine.feasibility``: the endurance kernels; they share the
+  one-lane callees, so they compile with it);
+- ``open_loop``: ``open_loop_kernel`` (flight-log validation and calibration replay a logged
+  motion) and ``forward_flight_corrections`` (calibration).
+
+Each group is one tiny call of the public engine function; numbers (dt, wind, masses) are not
+part of a compiled signature, so a tiny flight at dt = 10 ms compiles what a long one at 1 ms
+runs (``tests/app/test_cold_start.py`` checks that requests after the warm-up compile nothing).
+The groups share only small callees (``derivatives`` is compiled per lane count, 1 or 16), so
+they compile in parallel processes (:func:`compile_groups`, used by the server on a cold cache);
+``engine._jit`` makes their concurrent writes to the cache folder safe.
+
+Cost of each group's first call on an empty cache, measured one after another in one process
+(``python tests/benchmarks/bench_service.py --compile-profile``, docs/benchmarks.md): the block
+and the single-run kernel are most of it; :data:`GROUPS` lists the costliest first, so that
+with fewer processes than groups the short ones fill in at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from app.system.kernels import worker_report
+
+__all__ = ["GROUPS", "compile_groups", "compile_processes", "warm_all", "warm_group"]
+
+
+def _block() -> None:
+    from engine import LANES, M690A, MissionSpec, SimOptions, WindSpec, simulate_batch
+
+    mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
+    wind = WindSpec(speed_m_s=1.0, turbulence=True)
+    simulate_batch(mission, [M690A] * LANES, [wind] * LANES, SimOptions(dt_s=0.01), threads=1)
+
+
+def _single() -> None:
+    from engine import M690A, MissionSpec, SimOptions, WindSpec, assess_feasibility, simulate
+
+    mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
+    result = simulate(mission, M690A, WindSpec(speed_m_s=1.0, turbulence=True),
+                      SimOptions(dt_s=0.01))  # fmt: skip
+    assess_feasibility(result, M690A)  # the endurance kernels, as every prediction
+
+
+def _open_loop() -> None:
+    from engine import M690A, forward_flight_corrections, open_loop_power
+
+    t = np.arange(8) * 0.1
+    still = np.zeros((8, 3))
+    open_loop_power(t, still, still, M690A)
+    forward_flight_corrections(5.0, 14.0)
+
+
+#: The groups, costliest first: name -> the call that compiles (or loads) them.
+GROUPS: dict[str, Callable[[], None]] = {"block": _block, "single": _single,
+                                          "open_loop": _open_loop}  # fmt: skip
+
+
+def warm_group(name: str) -> dict[str, Any]:
+    """Run group ``name``'s call in this process; what it compiled and loaded (signature keys
+    ``module.function(signature)``), its pid, and the wall and CPU seconds it took."""
+    before = worker_report(keys=True)
+    t0, c0 = time.monotonic(), time.process_time()
+    GROUPS[name]()
+    seconds, cpu_s = time.monotonic() - t0, time.process_time() - c0
+    after = worker_report(keys=True)
+    compiled = sorted(set(after["compiled_keys"]) - set(before["compiled_keys"]))
+    loaded = sorted(set(after["loaded_keys"]) - set(before["loaded_keys"]))
+    return {"group": name, "pid": after["pid"], "cache_dir": after["cache_dir"],
+            "seconds": seconds, "cpu_s": cpu_s, "compiled": len(compiled), "loaded": len(loaded),
+            "compiled_keys": compiled, "loaded_keys": loaded}  # fmt: skip
+
+
+def warm_all() -> None:
+    """Every group in this process (a worker's warm-up: loads what the cache holds)."""
+    for call in GROUPS.values():
+        call()
+
+
+def compile_processes(groups: int = len(GROUPS)) -> int:
+    """Processes to compile ``groups`` groups in: one per CPU this process may run on."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover (not Linux)
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, groups))
+
+
+def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The warm-up's totals for the marker (``kernels.record_compile``).
+
+    ``compiled``: signatures compiled, summed over processes (a callee two groups share is
+    compiled by each: CPU work done); ``shared``: loaded from what another warm-up process
+    had just compiled; ``loaded``: loaded from what the cache held before the warm-up. A warm-up
+    that loaded nothing from before compiled everything: ``full``, a measure of the compile.
+    """
+    compiled: set[str] = set()
+    for r in reports:
+        compiled.update(r["compiled_keys"])
+    loads = [k for r in reports for k in r["loaded_keys"]]
+    before = sum(k not in compiled for k in loads)
+    n_compiled = sum(r["compiled"] for r in reports)
+    return {"compiled": n_compiled, "loaded": before, "shared": len(loads) - before,
+            "full": before == 0 and n_compiled > 0,
+            "processes": len({r["pid"] for r in reports})}  # fmt: skip
+
+
+def compile_groups(pool: ProcessPoolExecutor,
+                   names: Sequence[str] = tuple(GROUPS)) -> list[Any]:  # fmt: skip
+    """Submit each group to ``pool`` (its processes take the next group when done)."""
+    return [pool.submit(warm_group, name) for name in names]
