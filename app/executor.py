@@ -222,9 +222,16 @@ class LocalProcessExecutor:
         _log.info("%s; the workers then load them from %s", self.phase_detail, state.folder)
         t0 = time.monotonic()
         pool = self._warming = self._new_pool(n, warm_up=False)
+        base = self.phase_detail
+        futures = [asyncio.wrap_future(f) for f in warmup.compile_groups(pool)]
+        for f in futures:  # after a failure the others end with the pool: nobody awaits them
+            f.add_done_callback(lambda f: f.cancelled() or f.exception())
+        reports: list[dict[str, Any]] = []
         try:
-            reports = await asyncio.gather(*[asyncio.wrap_future(f) for f in
-                                             warmup.compile_groups(pool)])  # fmt: skip
+            for done in asyncio.as_completed(futures):
+                reports.append(await done)
+                self.phase_detail = (f"{base}; {len(reports)} of {len(futures)} kernel groups "
+                                     f"compiled")  # fmt: skip
         finally:
             self._warming = None
             await asyncio.to_thread(self._kill, pool)

@@ -41,9 +41,10 @@ __all__ = ["DEFAULT_COMPILE_S", "MARKER", "CacheState", "inspect_cache", "marker
 #: The warm markers' file names begin so (then a hash of the engine's path, then ``.json``).
 MARKER = "mission-energy-warm"
 
-#: How long the first compile takes when no compile was measured on this machine yet (s). An
-#: estimate from one measurement: ``app.worker.warm_up()`` into an empty cache took 57 s wall
-#: clock (31 s CPU) on the 2-core CI machine at load average 6, 2026-12-17.
+#: How long the first compile takes when no full compile was measured on this machine yet (s).
+#: An estimate: the parallel warm-up (``app.system.warmup``) into an empty cache took 81.7 s on
+#: the 2-core CI machine at load average 2.5-3.5 (``tests/app/test_cold_start.py``, 2026-12-17
+#: 15:41 UTC); two ``block`` compiles side by side took 23-24 s at load ~2; 60 s lies between.
 DEFAULT_COMPILE_S = 60.0
 
 _ENGINE_DIR = Path(engine.__file__).resolve().parent

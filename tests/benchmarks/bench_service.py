@@ -138,6 +138,23 @@ for name in warmup.GROUPS:
     r = warmup.warm_group(name)
     out["groups"][name] = {"wall_s": r["seconds"], "cpu_s": time.process_time() - c,
                            "compiled": r["compiled"], "loaded": r["loaded"]}
+# numba's compile timers per signature (seconds in the compiler, callees' compiles included)
+from numba.core.dispatcher import Dispatcher
+seen, rows = set(), []
+for mod in [m for n, m in list(sys.modules.items()) if n.startswith("engine") and m]:
+    for d in [v for v in vars(mod).values() if isinstance(v, Dispatcher) and id(v) not in seen]:
+        seen.add(id(d))
+        for sig, cres in d.overloads.items():
+            timers = (cres.metadata or {}).get("timers", {})
+            lanes = [str(t) for t in sig if "Literal[int]" in str(t)]
+            rows.append([d.py_func.__qualname__ + (f"[{lanes[-1][13:-1]}]" if lanes else ""),
+                         round(timers.get("compiler_lock", 0.0), 2),
+                         round(timers.get("llvm_lock", 0.0), 2)])
+out["signatures_per_function"] = {}
+for name, _, _ in rows:
+    base = name.split("[")[0]
+    out["signatures_per_function"][base] = out["signatures_per_function"].get(base, 0) + 1
+out["compile_s_top"] = sorted(rows, key=lambda r: -r[1])[:12]
 print(json.dumps(out))
 """
 
