@@ -222,24 +222,21 @@ class LocalProcessExecutor:
         _log.info("%s; the workers then load them from %s", self.phase_detail, state.folder)
         t0 = time.monotonic()
         pool = self._warming = self._new_pool(n, warm_up=False)
-        base = self.phase_detail
+        base, reports = self.phase_detail, []
         futures = [asyncio.wrap_future(f) for f in warmup.compile_groups(pool)]
         for f in futures:  # after a failure the others end with the pool: nobody awaits them
             f.add_done_callback(lambda f: f.cancelled() or f.exception())
-        reports: list[dict[str, Any]] = []
         try:
             for done in asyncio.as_completed(futures):
-                reports.append(await done)
-                self.phase_detail = (f"{base}; {len(reports)} of {len(futures)} kernel groups "
-                                     f"compiled")  # fmt: skip
+                reports.append(r := await done)
+                self.phase_detail = f"{base}; {len(reports)} of {len(futures)} groups compiled"
+                _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures "
+                          "compiled, %d loaded from the cache)", r["group"], r["seconds"],
+                          r["pid"], r["compiled"], r["loaded"])  # fmt: skip
         finally:
             self._warming = None
             await asyncio.to_thread(self._kill, pool)
         compile_s = time.monotonic() - t0
-        for r in reports:
-            _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures "
-                      "compiled, %d loaded from the cache)", r["group"], r["seconds"], r["pid"],
-                      r["compiled"], r["loaded"])  # fmt: skip
         total = warmup.summarize(reports)
         await asyncio.to_thread(kernels.record_compile, state, compile_s, total)
         _log.info("kernels compiled in %.1f s by %d processes (%d kernel signatures compiled, "

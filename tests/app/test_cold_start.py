@@ -113,7 +113,7 @@ def test_first_start_compiles_once_and_says_so(
     assert any(b["phase"] == "compiling_kernels" and detail in b["detail"]
                for b in not_ready), not_ready  # fmt: skip
     n_groups = len(warmup.GROUPS)  # and how far it got, while the others still compile
-    assert any(b["detail"].endswith(f"; 1 of {n_groups} kernel groups compiled")
+    assert any(b["detail"].endswith(f"; 1 of {n_groups} groups compiled")
                for b in not_ready), not_ready  # fmt: skip
 
     compiling = log.index(detail)
