@@ -9,7 +9,8 @@ one row of ``W`` lanes per quantity, so the derivative function, where the time 
 across the runs (:func:`engine.core.dynamics.derivatives`), as do the autopilot
 (:func:`engine.core.autopilot.control`) and the per-step checks (:func:`_monitor`). ``W`` is a
 compile-time literal: 1 for a single flight (:func:`fly`), :data:`LANES` for batches
-(:func:`fly_block`). Guidance runs lane by lane (it reads the route at each lane's own leg). A
+(:func:`fly_block`). Guidance switches legs lane by lane, then computes the carrots across the
+lanes (:func:`engine.core.follow.follow_lanes`); a timed route is followed lane by lane. A
 lane does exactly what a single flight of the same run does, so a batch run replayed alone gives
 the same numbers.
 """
@@ -26,7 +27,9 @@ from engine.core import autopilot as AP
 from engine.core import layout as L
 from engine.core.autopilot import control
 from engine.core.dynamics import derivatives
-from engine.core.guidance import G_DONE, G_HOLD, G_LEG, G_YAW, NGS, advance, carrot, guide_timed
+from engine.core.follow import LC_KP, LC_LAND_BELOW, LC_LAND_SPEED, LC_SPEED_SCALE, NLANE_BUF, NLC
+from engine.core.follow import follow_lanes, leg_table
+from engine.core.guidance import G_DONE, G_HOLD, G_LEG, G_YAW, NGS, guide_timed
 from engine.core.inputs import FlightConfig, Outputs, RunArrays
 
 #: Lanes of a batch block: 16 doubles per row is the least for which LLVM vectorises the
@@ -37,8 +40,6 @@ LANES = 16
 ATTITUDE_LIMIT_RAD = math.radians(80.0)
 #: Depth below the ground plane (m) that counts as a crash.
 GROUND_CRASH_M = 0.5
-#: Horizontal distance (m) to the carrot under which the commanded yaw is held.
-YAW_HOLD_DISTANCE_M = 1.0
 
 
 @njit
@@ -163,38 +164,6 @@ def _monitor(s: np.ndarray, ko: np.ndarray, vp: np.ndarray, mon: np.ndarray, t: 
 
 
 @njit
-def _guide(route: np.ndarray, gs: np.ndarray, s: np.ndarray, ap_in: np.ndarray, c: int, W: int,
-           lookahead_m: float, radius_m: float, kp_pos: float, land_below_m: float,
-           land_speed_m_s: float, speed_scale: float, dt_c: float,
-           t: float) -> None:  # fmt: skip
-    """Guidance of lane ``c``: advance along the route, then the carrot, yaw, leg speed (the
-    route's, times the run's ``speed_scale``) and descent cap as the autopilot's target
-    (``ap_in``); a timed route's setpoint at ``t``."""
-    x, y, z = s[L.S_X * W + c], s[L.S_Y * W + c], s[L.S_Z * W + c]
-    if route[0, L.R_T] == route[0, L.R_T]:  # not NaN: a timed route
-        guide_timed(route, gs, t, x, y, z, radius_m, ap_in, c, W)
-        return
-    advance(route, gs, x, y, z, radius_m, dt_c)
-    k = int(gs[G_LEG])
-    speed = route[k, L.R_SPEED] * speed_scale
-    look = lookahead_m
-    if kp_pos > 0.0:
-        look = max(look, 1.2 * speed / kp_pos)
-    cx, cy, cz = carrot(route, k, x, y, z, look)
-    # Squared distances compared: no hypot (a library call) in the per-lane guidance.
-    if (cx - x) * (cx - x) + (cy - y) * (cy - y) > YAW_HOLD_DISTANCE_M * YAW_HOLD_DISTANCE_M:
-        gs[G_YAW] = math.atan2(cy - y, cx - x)
-    ap_in[AP.P_TARGET * W + c], ap_in[(AP.P_TARGET + 1) * W + c] = cx, cy
-    ap_in[(AP.P_TARGET + 2) * W + c] = cz
-    ap_in[(AP.P_TARGET + 3) * W + c] = gs[G_YAW]
-    ap_in[AP.P_SPEED * W + c] = speed
-    cap = 1e9
-    if route[k, L.R_KIND] == 3 and route[k, L.R_Z] - z < land_below_m:
-        cap = land_speed_m_s
-    ap_in[AP.P_CAP * W + c] = cap
-
-
-@njit
 def _finish(y: np.ndarray, status: int, reason: int, t: float, n_out: int, steps: int,
             s: np.ndarray, mon: np.ndarray, c: int, W: int, leg: float) -> None:  # fmt: skip
     """Write the summary ``y`` of the run lane ``c`` flew (``layout.Y_*``)."""
@@ -243,6 +212,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     mon[MON_VMIN * W : (MON_VMIN + 1) * W] = 1e300
     mon[MON_T_CUTOFF * W : (MON_T_EMPTY + 1) * W] = -1.0
     rows = np.zeros(W, dtype=np.int64)
+    lc = np.empty(NLC * W)  # per-lane guidance constants (engine.core.follow)
     for c in range(W):
         r = run[c]
         for i in range(L.NX):
@@ -257,6 +227,11 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
         for i in range(4):
             ap_in[(AP.P_ACCEL + i) * W + c] = accel[r, i]
         gs[c, G_LEG], gs[c, G_HOLD], gs[c, G_YAW] = 1.0, -1.0, yaw0[r]
+        lc[LC_KP * W + c], lc[LC_SPEED_SCALE * W + c] = gains[r, L.C_X, L.G_KP], landing[r, 2]
+        lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
+    timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
+    legs = leg_table(route)
+    lb = np.empty(NLANE_BUF * W)
     dt_c = dt_s * ctrl_every
     half = 0.5 * dt_s
     sixth = dt_s / 6.0
@@ -270,14 +245,16 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
         for c in range(W):
             _wind_at(i_turb, f_turb, wind_mean, turb, run[c], cmd, c, W)
         if n % ctrl_every == 0:
-            for c in range(W):  # guidance, lane by lane (it reads the route at each lane's leg)
-                r = run[c]
+            for c in range(W):
                 if not active[c]:  # padding or finished: parked at its start
                     for i in range(L.NX):
-                        s[i * W + c] = state0[r, i]
-                _guide(route, gs[c], s, ap_in, c, W, lookahead_m, radius_m,
-                       gains[r, L.C_X, L.G_KP], landing[r, 0], landing[r, 1], landing[r, 2],
-                       dt_c, t)  # fmt: skip
+                        s[i * W + c] = state0[run[c], i]
+            if timed:  # a timed route's setpoint at t, lane by lane
+                for c in range(W):
+                    guide_timed(route, gs[c], t, s[L.S_X * W + c], s[L.S_Y * W + c],
+                                s[L.S_Z * W + c], radius_m, ap_in, c, W)  # fmt: skip
+            else:  # the lookahead follower, across the lanes (engine.core.follow)
+                follow_lanes(route, legs, gs, s, ap_in, lc, lb, lookahead_m, radius_m, dt_c, W)
             control(s, vp, ap_in, ap_mem, dt_c, W)
             for i in range(4 * W):
                 cmd[i] = ap_mem[AP.M_OMEGA * W + i]

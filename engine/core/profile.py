@@ -15,7 +15,9 @@ from engine.core import autopilot as AP
 from engine.core import layout as L
 from engine.core.autopilot import control
 from engine.core.dynamics import derivatives
-from engine.core.loop import LANES, NMON, _guide, _monitor, _wind_at, _wind_index
+from engine.core.follow import LC_KP, LC_LAND_BELOW, LC_LAND_SPEED, LC_SPEED_SCALE, NLANE_BUF, NLC
+from engine.core.follow import follow_lanes, leg_table
+from engine.core.loop import LANES, NMON, _monitor, _wind_at, _wind_index
 
 PH_DERIVATIVES, PH_RK4_SUMS, PH_WIND, PH_GUIDANCE, PH_CONTROL, PH_MONITOR = range(6)
 #: Names of the phases, in the order of their codes.
@@ -33,6 +35,11 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
     n_ko = (L.NX + L.NA) * W
     k1, tmp = np.zeros(n_ko), np.zeros(L.NX * W)
     mon = np.zeros(NMON * W)
+    legs, lb, lc = leg_table(route), np.zeros(NLANE_BUF * W), np.zeros(NLC * W)
+    lc[LC_KP * W : (LC_KP + 1) * W] = 1.0
+    lc[LC_LAND_BELOW * W : (LC_LAND_BELOW + 1) * W] = 1.0
+    lc[LC_LAND_SPEED * W : (LC_LAND_SPEED + 1) * W] = 0.5
+    lc[LC_SPEED_SCALE * W : (LC_SPEED_SCALE + 1) * W] = 1.0
     total = 0.0
     for it in range(n):
         t = (it % 1000) * dt_s
@@ -55,8 +62,7 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
                 _wind_at(i_turb, f_turb, wind_mean, turb, c, cmd, c, W)
             total += cmd[4 * W]
         elif phase == PH_GUIDANCE:
-            for c in range(W):
-                _guide(route, gs[c], s, ap_in, c, W, 3.0, 2.0, 1.0, 1.0, 0.5, 1.0, dt_s, t)
+            follow_lanes(route, legs, gs, s, ap_in, lc, lb, 3.0, 2.0, dt_s, W)
             total += ap_in[AP.P_TARGET * W]
         elif phase == PH_CONTROL:
             control(s, vp, ap_in, ap_mem, dt_s, W)

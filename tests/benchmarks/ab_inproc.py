@@ -1,0 +1,129 @@
+"""A/B of the block kernel in ONE process: an old engine and this checkout's, called alternately.
+
+On the shared 2-core machine, CPU time per call moves ±30 % between processes minutes apart
+(docs/performance.md), more than most kernel changes. Here both kernels fly the same 16 runs in
+the same process, call after call (A, B, A, B, ...), so that both see the same load; the
+figures are the best and the median CPU time per run-step of each::
+
+    git archive main engine | tar -x -C /tmp/mcA
+    .venv/bin/python tests/benchmarks/ab_inproc.py --a /tmp/mcA [--dt 0.001] [--seconds 5]
+
+The old engine is copied to a temporary folder as the package ``engine_ab_a`` (its imports
+rewritten), so that it compiles and caches its kernels apart from this checkout's. ``--single``
+times ``simulate`` of the long survey instead (one lane, the scalar path).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import re
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+ALIAS = "engine_ab_a"
+
+
+def load_copy(src: Path) -> ModuleType:
+    """The engine at ``src`` (a folder holding ``engine/``) imported as :data:`ALIAS`."""
+    root = Path(tempfile.mkdtemp(prefix="ab_inproc_"))
+    shutil.copytree(src / "engine", root / ALIAS)
+    for path in (root / ALIAS).rglob("*.py"):
+        text = path.read_text()
+        text = re.sub(r"\bfrom engine([. ])", rf"from {ALIAS}\1", text)
+        text = re.sub(r"\bimport engine\b", f"import {ALIAS}", text)
+        path.write_text(text)
+    sys.path.insert(0, str(root))
+    return importlib.import_module(ALIAS)
+
+
+def block_args(pkg: str, dt_s: float, seconds: float) -> tuple[Any, tuple[Any, ...], int]:
+    """``fly_block`` of package ``pkg`` and its arguments for 16 disturbed long-survey runs."""
+    api = importlib.import_module(f"{pkg}.api")
+    L = importlib.import_module(f"{pkg}.core.layout")
+    loop = importlib.import_module(f"{pkg}.core.loop")
+    inputs = importlib.import_module(f"{pkg}.core.inputs")
+    mc = importlib.import_module(f"{pkg}.montecarlo")
+    nav = importlib.import_module(f"{pkg}.navigation")
+    presets = importlib.import_module(f"{pkg}.presets")
+    scenarios = importlib.import_module(f"{pkg}.scenarios")
+    lanes, vehicle = loop.LANES, presets.M690A
+    scenario = scenarios.SCENARIOS["long-survey-all"]
+    table = mc.draw_runs(scenario.spec(runs=lanes), vehicle, scenario.wind)
+    options = api.SimOptions(dt_s=dt_s, max_flight_time_s=seconds, output_rate_hz=1.0)
+    mission = scenario.mission
+    route = nav.flight_route(mission, vehicle)
+    runs = [api.prepare_run(mission, route, *table.inputs(k)[:2], options, table.inputs(k)[2])
+            for k in range(lanes)]  # fmt: skip
+    ctrl_every, out_every = api.step_periods(options)
+    turb = np.zeros((lanes, max(r.turb.shape[0] for r in runs), 3))
+    for i, r in enumerate(runs):
+        turb[i, : r.turb.shape[0]] = r.turb
+    max_steps = np.array([r.max_steps for r in runs], dtype=np.int64)
+    out = np.full((lanes, int(max_steps.max()) // out_every + 2, L.NOUT), np.nan)
+    args = (
+        inputs.run_arrays(np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
+                          np.stack([r.gains for r in runs]),
+                          np.stack([r.wind_mean for r in runs]), turb,
+                          np.array([r.state0[L.S_PSI] for r in runs]),
+                          np.stack([r.accel for r in runs]),
+                          np.stack([r.landing for r in runs]), max_steps),
+        inputs.flight_config(route, mission.lookahead_m, mission.waypoint_radius_m,
+                             scenario.wind.turbulence_dt_s, dt_s, ctrl_every, out_every),
+        inputs.outputs(out, np.zeros((lanes, L.NY)), np.zeros(lanes + 1), 1),
+        0,
+    )  # fmt: skip
+    return loop.fly_block, args, int(max_steps.max()) * lanes
+
+
+def single_call(pkg: str, dt_s: float) -> tuple[Any, tuple[Any, ...], int]:
+    """``simulate`` of the long survey in package ``pkg``, and its arguments."""
+    api = importlib.import_module(f"{pkg}.api")
+    presets = importlib.import_module(f"{pkg}.presets")
+    ref = importlib.import_module(f"{pkg}.reference").LONG_SURVEY
+    return api.simulate, (ref.mission, presets.M690A, ref.wind, api.SimOptions(dt_s=dt_s)), 1
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--a", type=Path, required=True, help="folder holding the old engine/")
+    parser.add_argument("--dt", type=float, default=0.001)
+    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--pairs", type=int, default=60)
+    parser.add_argument("--single", action="store_true")
+    a = parser.parse_args()
+    load_copy(a.a)
+    sides = {}
+    for name, pkg in (("A", ALIAS), ("B", "engine")):
+        get = single_call(pkg, a.dt) if a.single else block_args(pkg, a.dt, a.seconds)
+        func, args, n = get
+        func(*args)  # compile or load
+        sides[name] = (func, args, n, [])
+    for _ in range(a.pairs):
+        for func, args, _n, times in sides.values():
+            t0 = time.process_time()
+            func(*args)
+            times.append(time.process_time() - t0)
+    unit = 1.0 if a.single else 1e9
+    result: dict[str, object] = {"dt_s": a.dt, "pairs": a.pairs, "single": a.single,
+                                 "unit": "s per run (CPU)" if a.single else "ns per run-step (CPU)"}
+    for name, (_f, _a, n, times) in sides.items():
+        result[f"{name}_best"] = min(times) / n * unit
+        result[f"{name}_median"] = statistics.median(times) / n * unit
+    result["B_over_A_median"] = result["B_median"] / result["A_median"]  # type: ignore[operator]
+    result["load_average"] = os.getloadavg()[0]
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
