@@ -96,7 +96,8 @@ def follow_lanes(route: np.ndarray, legs: np.ndarray, gs: np.ndarray, s: np.ndar
         cy = lb[LB_BY * W + c] if point else ay + f * dy
         cz = lb[LB_BZ * W + c] if point else az + f * dz
         ex, ey = cx - x, cy - y
-        lb[LB_FAR * W + c] = 1.0 if ex * ex + ey * ey > YAW_HOLD_DISTANCE_M * YAW_HOLD_DISTANCE_M else 0.0
+        far = ex * ex + ey * ey > YAW_HOLD_DISTANCE_M * YAW_HOLD_DISTANCE_M  # no hypot call
+        lb[LB_FAR * W + c] = 1.0 if far else 0.0
         ap_in[AP.P_TARGET * W + c], ap_in[(AP.P_TARGET + 1) * W + c] = cx, cy
         ap_in[(AP.P_TARGET + 2) * W + c] = cz
         ap_in[AP.P_SPEED * W + c] = speed

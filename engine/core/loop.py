@@ -27,8 +27,16 @@ from engine.core import autopilot as AP
 from engine.core import layout as L
 from engine.core.autopilot import control
 from engine.core.dynamics import derivatives
-from engine.core.follow import LC_KP, LC_LAND_BELOW, LC_LAND_SPEED, LC_SPEED_SCALE, NLANE_BUF, NLC
-from engine.core.follow import follow_lanes, leg_table
+from engine.core.follow import (
+    LC_KP,
+    LC_LAND_BELOW,
+    LC_LAND_SPEED,
+    LC_SPEED_SCALE,
+    NLANE_BUF,
+    NLC,
+    follow_lanes,
+    leg_table,
+)
 from engine.core.guidance import G_DONE, G_HOLD, G_LEG, G_YAW, NGS, guide_timed
 from engine.core.inputs import FlightConfig, Outputs, RunArrays
 

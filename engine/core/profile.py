@@ -15,8 +15,16 @@ from engine.core import autopilot as AP
 from engine.core import layout as L
 from engine.core.autopilot import control
 from engine.core.dynamics import derivatives
-from engine.core.follow import LC_KP, LC_LAND_BELOW, LC_LAND_SPEED, LC_SPEED_SCALE, NLANE_BUF, NLC
-from engine.core.follow import follow_lanes, leg_table
+from engine.core.follow import (
+    LC_KP,
+    LC_LAND_BELOW,
+    LC_LAND_SPEED,
+    LC_SPEED_SCALE,
+    NLANE_BUF,
+    NLC,
+    follow_lanes,
+    leg_table,
+)
 from engine.core.loop import LANES, NMON, _monitor, _wind_at, _wind_index
 
 PH_DERIVATIVES, PH_RK4_SUMS, PH_WIND, PH_GUIDANCE, PH_CONTROL, PH_MONITOR = range(6)

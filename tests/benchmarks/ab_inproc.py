@@ -115,8 +115,12 @@ def main() -> None:
             func(*args)
             times.append(time.process_time() - t0)
     unit = 1.0 if a.single else 1e9
-    result: dict[str, object] = {"dt_s": a.dt, "pairs": a.pairs, "single": a.single,
-                                 "unit": "s per run (CPU)" if a.single else "ns per run-step (CPU)"}
+    result: dict[str, object] = {
+        "dt_s": a.dt,
+        "pairs": a.pairs,
+        "single": a.single,
+        "unit": "s per run (CPU)" if a.single else "ns per run-step (CPU)",
+    }
     for name, (_f, _a, n, times) in sides.items():
         result[f"{name}_best"] = min(times) / n * unit
         result[f"{name}_median"] = statistics.median(times) / n * unit
