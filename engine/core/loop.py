@@ -92,19 +92,41 @@ def _wind_index(t: float, turb_dt: float, n: int) -> tuple[int, float]:
 
 
 @njit
-def _wind_at(i: int, f: float, mean: np.ndarray, turb: np.ndarray, r: int, cmd: np.ndarray,
-             c: int, W: int) -> None:  # fmt: skip
-    """Run ``r``'s mean wind plus turbulence interpolated at sample ``i`` + ``f`` (NED, m/s)
-    into lane ``c`` (:func:`_wind_index`)."""
+def _wind_lanes(mean: np.ndarray, turb: np.ndarray, run: np.ndarray,
+                W: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The lanes' mean wind (3 * W) and turbulence (n + 1, 3 * W), lane-contiguous.
+
+    ``turb`` is (runs, n, 3): lane ``c`` reading ``turb[run[c], i, k]`` each step is a gather
+    from 16 places far apart. Copied once per call into rows of 3 x W values per sample (row
+    ``n`` repeats the last sample, the upper end of the interpolation when n is 1), the step's
+    interpolation (:func:`_wind_step`) is one contiguous, vectorised loop.
+    """
     n = turb.shape[1]
-    if n == 0:
+    wm = np.empty(3 * W)
+    tb = np.zeros((n + 1, 3 * W))
+    for c in range(W):
         for k in range(3):
-            cmd[(4 + k) * W + c] = mean[r, k]
+            wm[k * W + c] = mean[run[c], k]
+    for i in range(n + 1):  # sample by sample: the writes are contiguous
+        for c in range(W):
+            for k in range(3):
+                tb[i, k * W + c] = turb[run[c], min(i, n - 1), k] if n > 0 else 0.0
+    return wm, tb
+
+
+@njit
+def _wind_step(i: int, f: float, wm: np.ndarray, tb: np.ndarray, cmd: np.ndarray,
+               W: int) -> None:  # fmt: skip
+    """Every lane's mean wind plus turbulence interpolated at sample ``i`` + ``f`` (NED, m/s)
+    into ``cmd`` rows 4-6 (:func:`_wind_index`, :func:`_wind_lanes`)."""
+    if tb.shape[0] == 1:  # no turbulence
+        for j in range(3 * W):
+            cmd[4 * W + j] = wm[j]
         return
-    for k in range(3):
-        lo = turb[r, i, k]
-        hi = turb[r, i + 1, k] if n > 1 else lo
-        cmd[(4 + k) * W + c] = mean[r, k] + lo + f * (hi - lo)
+    lo_row, hi_row = tb[i], tb[i + 1]
+    for j in range(3 * W):
+        lo = lo_row[j]
+        cmd[4 * W + j] = wm[j] + lo + f * (hi_row[j] - lo)
 
 
 @njit
@@ -237,6 +259,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
         gs[c, G_LEG], gs[c, G_HOLD], gs[c, G_YAW] = 1.0, -1.0, yaw0[r]
         lc[LC_KP * W + c], lc[LC_SPEED_SCALE * W + c] = gains[r, L.C_X, L.G_KP], landing[r, 2]
         lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
+    wm, tb = _wind_lanes(wind_mean, turb, run, W)
     timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
     legs = leg_table(route)
     lb = np.empty(NLANE_BUF * W)
@@ -250,8 +273,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     while n_left > 0:
         t = n * dt_s
         i_turb, f_turb = _wind_index(t, turb_dt, turb.shape[1])
-        for c in range(W):
-            _wind_at(i_turb, f_turb, wind_mean, turb, run[c], cmd, c, W)
+        _wind_step(i_turb, f_turb, wm, tb, cmd, W)
         if n % ctrl_every == 0:
             for c in range(W):
                 if not active[c]:  # padding or finished: parked at its start

@@ -25,7 +25,7 @@ from engine.core.follow import (
     follow_lanes,
     leg_table,
 )
-from engine.core.loop import LANES, NMON, _monitor, _wind_at, _wind_index
+from engine.core.loop import LANES, NMON, _monitor, _wind_index, _wind_lanes, _wind_step
 
 PH_DERIVATIVES, PH_RK4_SUMS, PH_WIND, PH_GUIDANCE, PH_CONTROL, PH_MONITOR = range(6)
 #: Names of the phases, in the order of their codes.
@@ -48,6 +48,7 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
     lc[LC_LAND_BELOW * W : (LC_LAND_BELOW + 1) * W] = 1.0
     lc[LC_LAND_SPEED * W : (LC_LAND_SPEED + 1) * W] = 0.5
     lc[LC_SPEED_SCALE * W : (LC_SPEED_SCALE + 1) * W] = 1.0
+    wm, tb = _wind_lanes(wind_mean, turb, np.arange(W), W)
     total = 0.0
     for it in range(n):
         t = (it % 1000) * dt_s
@@ -66,8 +67,7 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
             total += k1[it % n_ko]
         elif phase == PH_WIND:
             i_turb, f_turb = _wind_index(t, turb_dt, turb.shape[1])
-            for c in range(W):
-                _wind_at(i_turb, f_turb, wind_mean, turb, c, cmd, c, W)
+            _wind_step(i_turb, f_turb, wm, tb, cmd, W)
             total += cmd[4 * W]
         elif phase == PH_GUIDANCE:
             follow_lanes(route, legs, gs, s, ap_in, lc, lb, 3.0, 2.0, dt_s, W)
