@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from engine.core import layout as L
-from engine.core.wind import dryden_filters, dryden_scales, dryden_series
+from engine.core.wind import body_to_ned, dryden_filters, dryden_scales, dryden_series
 from engine.mission import MissionSpec
 from engine.wind import PAPER_TURBULENCE_SEEDS, WindSpec
 
@@ -40,11 +40,8 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
     body = np.empty((n, 3))
     dryden_series(ad, ld, c, l0, noise, body)
     chi = wind.from_azimuth_rad + math.pi  # the direction the wind blows towards
-    cc, sc = math.cos(chi), math.sin(chi)
     ned = np.empty_like(body)
-    ned[:, 0] = cc * body[:, 0] - sc * body[:, 1]
-    ned[:, 1] = sc * body[:, 0] + cc * body[:, 1]
-    ned[:, 2] = body[:, 2]
+    body_to_ned(body, math.cos(chi), math.sin(chi), ned)
     return ned
 
 

@@ -139,3 +139,17 @@ def dryden_series(ad: np.ndarray, ld: np.ndarray, c: np.ndarray, l0: np.ndarray,
             y0 = ad[i, 0, 0] * x0 + ad[i, 0, 1] * x1 + ld[i, 0, 0] * n0
             y1 = ad[i, 1, 0] * x0 + ad[i, 1, 1] * x1 + ld[i, 1, 0] * n0 + ld[i, 1, 1] * n1
             x0, x1 = y0, y1
+
+
+@njit
+def body_to_ned(body: np.ndarray, cos_chi: float, sin_chi: float, out: np.ndarray) -> None:
+    """Turbulence rows (longitudinal, lateral, vertical) turned to NED by the wind's heading.
+
+    One pass over the samples (numpy's column expressions made five passes and two temporaries
+    of the whole series, per run of a Monte-Carlo); the same products and differences.
+    """
+    for k in range(body.shape[0]):
+        b0, b1 = body[k, 0], body[k, 1]
+        out[k, 0] = cos_chi * b0 - sin_chi * b1
+        out[k, 1] = sin_chi * b0 + cos_chi * b1
+        out[k, 2] = body[k, 2]
