@@ -16,11 +16,11 @@ times ``simulate`` of the long survey instead (one lane, the scalar path).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib
 import json
 import os
 import re
-import shutil
 import statistics
 import sys
 import tempfile
@@ -36,13 +36,18 @@ ALIAS = "engine_ab_a"
 
 def load_copy(src: Path) -> ModuleType:
     """The engine at ``src`` (a folder holding ``engine/``) imported as :data:`ALIAS`."""
-    root = Path(tempfile.mkdtemp(prefix="ab_inproc_"))
-    shutil.copytree(src / "engine", root / ALIAS)
-    for path in (root / ALIAS).rglob("*.py"):
+    # A fixed folder per source, files rewritten only where they differ: numba's cache is keyed
+    # on the file's path and time stamp, so a second A/B loads A's kernels instead of compiling.
+    tag = hashlib.sha256(str(src.resolve()).encode()).hexdigest()[:12]
+    root = Path(tempfile.gettempdir()) / f"ab_inproc_{tag}"
+    for path in (src / "engine").rglob("*.py"):
         text = path.read_text()
         text = re.sub(r"\bfrom engine([. ])", rf"from {ALIAS}\1", text)
         text = re.sub(r"\bimport engine\b", f"import {ALIAS}", text)
-        path.write_text(text)
+        target = root / ALIAS / path.relative_to(src / "engine")
+        if not target.exists() or target.read_text() != text:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_text(text)
     sys.path.insert(0, str(root))
     return importlib.import_module(ALIAS)
 
