@@ -10,7 +10,9 @@ figures are the best and the median CPU time per run-step of each::
 
 The old engine is copied to a temporary folder as the package ``engine_ab_a`` (its imports
 rewritten), so that it compiles and caches its kernels apart from this checkout's. ``--single``
-times ``simulate`` of the long survey instead (one lane, the scalar path).
+times ``simulate`` of the long survey instead (one lane, the scalar path); ``--mc N`` the whole
+``run_monte_carlo`` of N disturbed long surveys on one thread (turbulence and unpacking
+included).
 """
 
 from __future__ import annotations
@@ -99,6 +101,21 @@ def single_call(pkg: str, dt_s: float) -> tuple[Any, tuple[Any, ...], int]:
     return api.simulate, (ref.mission, presets.M690A, ref.wind, api.SimOptions(dt_s=dt_s)), 1
 
 
+def mc_call(pkg: str, dt_s: float, runs: int) -> tuple[Any, tuple[Any, ...], int]:
+    """``run_monte_carlo`` of ``runs`` disturbed long surveys in package ``pkg``, 1 thread."""
+    api = importlib.import_module(f"{pkg}.api")
+    mc = importlib.import_module(f"{pkg}.montecarlo")
+    presets = importlib.import_module(f"{pkg}.presets")
+    scenario = importlib.import_module(f"{pkg}.scenarios").SCENARIOS["long-survey-all"]
+
+    def call() -> None:
+        options, spec = api.SimOptions(dt_s=dt_s), scenario.spec(runs=runs)
+        mc.run_monte_carlo(scenario.mission, presets.M690A, scenario.wind, options, spec,
+                           threads=1)  # fmt: skip
+
+    return call, (), 1
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--a", type=Path, required=True, help="folder holding the old engine/")
@@ -106,11 +123,15 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--pairs", type=int, default=60)
     parser.add_argument("--single", action="store_true")
+    parser.add_argument("--mc", type=int, default=0, help="time run_monte_carlo of N runs")
     a = parser.parse_args()
     load_copy(a.a)
     sides = {}
     for name, pkg in (("A", ALIAS), ("B", "engine")):
-        get = single_call(pkg, a.dt) if a.single else block_args(pkg, a.dt, a.seconds)
+        if a.mc:
+            get = mc_call(pkg, a.dt, a.mc)
+        else:
+            get = single_call(pkg, a.dt) if a.single else block_args(pkg, a.dt, a.seconds)
         func, args, n = get
         func(*args)  # compile or load
         sides[name] = (func, args, n, [])
@@ -119,12 +140,14 @@ def main() -> None:
             t0 = time.process_time()
             func(*args)
             times.append(time.process_time() - t0)
-    unit = 1.0 if a.single else 1e9
+    whole = a.single or a.mc > 0
+    unit = 1.0 if whole else 1e9
     result: dict[str, object] = {
         "dt_s": a.dt,
         "pairs": a.pairs,
         "single": a.single,
-        "unit": "s per run (CPU)" if a.single else "ns per run-step (CPU)",
+        "mc_runs": a.mc,
+        "unit": "s per call (CPU)" if whole else "ns per run-step (CPU)",
     }
     for name, (_f, _a, n, times) in sides.items():
         result[f"{name}_best"] = min(times) / n * unit
