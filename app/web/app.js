@@ -2,7 +2,8 @@
 // summary and plot the time series. Errors are RFC 9457 problem+json; those naming a field
 // are shown next to it.
 
-import { $, cancelJob, load, option, queuedNote, showProblem, showRequestProblem, value, watchReadiness }
+import { $, cancelJob, clearErrors, load, option, placeFieldErrors, queuedNote, showProblem,
+  showRequestProblem, value, watchReadiness }
   from "./common.js";
 import { showVerdict, trackMarkers } from "./gonogo.js";
 import { linePlot } from "./plot.js";
@@ -106,7 +107,7 @@ async function submit(event) {
     if (source() === "file") {
       const file = $("mission-file").files[0];
       if (!file) {
-        showFieldErrors([{ loc: ["file"], message: "choose a mission file" }]);
+        placeFieldErrors([{ loc: ["file"], message: "choose a mission file" }], placement);
         return;
       }
       const form = new FormData();
@@ -128,7 +129,7 @@ async function submit(event) {
   }
   const job = await response.json().catch(() => null);
   if (!response.ok) {
-    showRequestProblem(job || { title: response.statusText, status: response.status }, showFieldErrors);
+    showRequestProblem(job || { title: response.statusText, status: response.status }, placement);
     return;
   }
   startJob(job);
@@ -136,52 +137,11 @@ async function submit(event) {
 
 // --- problems -----------------------------------------------------------------------------
 
-function clearErrors() {
-  for (const node of document.querySelectorAll(".field-error")) node.textContent = "";
-  for (const node of document.querySelectorAll("[data-field]")) node.removeAttribute("aria-invalid");
-  for (const id of ["form-error", "job-error"]) {
-    $(id).hidden = true;
-    $(id).replaceChildren();
-  }
-}
-
-// The form field an error location names: the longest data-field that is a prefix of it,
-// after the request member ("body" for JSON, "request" beside an uploaded file). The mission
-// of an uploaded file is the file.
-function fieldFor(loc) {
-  const parts = loc.map(String);
-  if (parts[0] === "body" || parts[0] === "request") parts.shift();
-  if (parts[0] === "mission" && source() === "file") parts[0] = "file";
-  for (let n = parts.length; n > 0; n -= 1) {
-    const key = parts.slice(0, n).join(".");
-    const target = document.querySelector(`[data-error-for="${CSS.escape(key)}"]`);
-    if (target) return { key, target, rest: parts.slice(n) };
-  }
-  return null;
-}
-
-// ["waypoints_ned_m", "0", "2"] -> "waypoints_ned_m[0][2]"
-function subPath(parts) {
-  return parts.map((p, i) => (/^\d+$/.test(p) ? `[${p}]` : (i ? `.${p}` : p))).join("");
-}
-
-// Field errors go next to their fields; the rest, with the problem's title, above the form.
-function showFieldErrors(errors) {
-  const rest = [];
-  for (const err of errors) {
-    const found = fieldFor(err.loc || []);
-    if (!found) {
-      rest.push(err);
-      continue;
-    }
-    const { key, target, rest: below } = found;
-    const message = below.length ? `${subPath(below)}: ${err.message}` : err.message;
-    target.textContent = target.textContent ? `${target.textContent}; ${message}` : message;
-    const input = document.querySelector(`[data-field="${CSS.escape(key)}"]`);
-    if (input) input.setAttribute("aria-invalid", "true");
-  }
-  return rest;
-}
+// Field errors: the mission of an uploaded file is the file.
+const placement = {
+  rename: (parts) => (parts[0] === "mission" && source() === "file" ? ["file", ...parts.slice(1)]
+    : parts),
+};
 
 // --- the job ------------------------------------------------------------------------------
 

@@ -56,17 +56,76 @@ export function option(select, value, text) {
   select.append(node);
 }
 
-/** Show a problem+json answer to a form: its field errors next to their fields (through the
- * page's `showFieldErrors`, which returns the errors it could not place), the rest in `box`. */
-export function showRequestProblem(problem, showFieldErrors, box = $("form-error")) {
-  const rest = problem.errors ? showFieldErrors(problem.errors) : [];
+// --- field errors: a problem's `errors` next to the inputs they name ------------------------
+// An element with data-error-for="KEY" shows the errors whose location (after the request
+// member) begins with KEY, the longest such KEY; inputs with data-field="KEY" are marked
+// aria-invalid. Every page of the UI places its errors so.
+
+/** Empty the field errors, unmark the inputs and hide the problem boxes inside `scope`. */
+export function clearErrors(scope = document) {
+  for (const node of scope.querySelectorAll(".field-error")) node.textContent = "";
+  for (const node of scope.querySelectorAll("[data-field]")) node.removeAttribute("aria-invalid");
+  for (const node of scope.querySelectorAll(".problem")) {
+    node.hidden = true;
+    node.replaceChildren();
+  }
+}
+
+// ["waypoints_ned_m", "0", "2"] -> "waypoints_ned_m[0][2]"
+function subPath(parts) {
+  return parts.map((p, i) => (/^\d+$/.test(p) ? `[${p}]` : (i ? `.${p}` : p))).join("");
+}
+
+/** The element of `scope` that shows errors at location `loc`: { key, target, rest } or null.
+ * `rename(parts)` may rewrite the location first (e.g. to the input a value was typed in). */
+function fieldFor(loc, scope, rename) {
+  const parts = rename(loc.map(String).filter((p, i) => i || (p !== "body" && p !== "request")));
+  for (let n = parts.length; n > 0; n -= 1) {
+    const key = parts.slice(0, n).join(".");
+    const target = scope.querySelector(`[data-error-for="${CSS.escape(key)}"]`);
+    if (target) return { key, target, rest: parts.slice(n) };
+  }
+  return null;
+}
+
+// The inputs of a field: the one the rest of the location names (mass_kg.std), else the
+// field's own, else all of its parts (mass_kg.mean, mass_kg.std).
+function markInvalid(scope, key, rest) {
+  const exact = scope.querySelector(`[data-field="${CSS.escape([key, ...rest].join("."))}"]`)
+    || scope.querySelector(`[data-field="${CSS.escape(key)}"]`);
+  const inputs = exact ? [exact] : scope.querySelectorAll(`[data-field^="${CSS.escape(key)}."]`);
+  for (const input of inputs) input.setAttribute("aria-invalid", "true");
+}
+
+/** Put each of a problem's `errors` next to its field inside `scope`; returns the errors no
+ * field takes. */
+export function placeFieldErrors(errors, { scope = document, rename = (parts) => parts } = {}) {
+  const rest = [];
+  for (const err of errors) {
+    const found = fieldFor(err.loc || [], scope, rename);
+    if (!found) {
+      rest.push(err);
+      continue;
+    }
+    const { key, target, rest: below } = found;
+    const message = below.length ? `${subPath(below)}: ${err.message}` : err.message;
+    target.textContent = target.textContent ? `${target.textContent}; ${message}` : message;
+    markInvalid(scope, key, below);
+  }
+  return rest;
+}
+
+/** Show a problem+json answer to a form: its field errors next to their fields
+ * (:func:`placeFieldErrors` with `placement`), the rest in `box`. */
+export function showRequestProblem(problem, placement = {}, box = $("form-error")) {
+  const rest = problem.errors ? placeFieldErrors(problem.errors, placement) : [];
   if (!problem.errors || rest.length) {
     const detail = rest.length ? rest.map((e) => `${e.field}: ${e.message}`).join("; ")
       : problem.detail;
     showProblem(box, { ...problem, detail });
   } else {
     showProblem(box, { title: problem.title, status: problem.status,
-      detail: "See the fields marked below." });
+      detail: "See the marked fields." });
   }
 }
 

@@ -2,7 +2,7 @@
 // model against it (a job), follow the job, show the comparison and plot the overlay.
 // Errors are RFC 9457 problem+json; those naming a field are shown next to it.
 
-import { $, showProblem, value } from "./common.js";
+import { $, clearErrors, showProblem, showRequestProblem, value } from "./common.js";
 import { linePlot } from "./plot.js";
 
 const POLL_MS = 250;
@@ -12,51 +12,7 @@ const FAST_DT_S = 0.01;
 let log = null; // the FlightLogPublic shown
 let polling = null; // { kind: "log" | "job", id, timer }
 
-// --- problems -----------------------------------------------------------------------------
-
-function clearErrors(form) {
-  for (const node of form.querySelectorAll(".field-error")) node.textContent = "";
-  for (const node of form.querySelectorAll("[data-field]")) node.removeAttribute("aria-invalid");
-  for (const node of form.querySelectorAll(".problem")) {
-    node.hidden = true;
-    node.replaceChildren();
-  }
-}
-
-// The element of `form` showing errors for a location: the longest data-error-for that is a
-// prefix of it after the request member ("body").
-function fieldFor(form, loc) {
-  const parts = loc.map(String);
-  if (parts[0] === "body") parts.shift();
-  for (let n = parts.length; n > 0; n -= 1) {
-    const key = parts.slice(0, n).join(".");
-    const target = form.querySelector(`[data-error-for="${CSS.escape(key)}"]`);
-    if (target) return { key, target, rest: parts.slice(n) };
-  }
-  return null;
-}
-
-// Field errors next to their fields; the problem's title (and the errors no field takes) in
-// `box`, the form's problem box.
-function showRequestProblem(form, box, problem) {
-  const rest = [];
-  for (const err of problem.errors || []) {
-    const found = fieldFor(form, err.loc || []);
-    if (!found) {
-      rest.push(err);
-      continue;
-    }
-    const { key, target, rest: below } = found;
-    const message = below.length ? `${below.join(".")}: ${err.message}` : err.message;
-    target.textContent = target.textContent ? `${target.textContent}; ${message}` : message;
-    const input = form.querySelector(`[data-field="${CSS.escape(key)}"]`);
-    if (input) input.setAttribute("aria-invalid", "true");
-  }
-  let { detail } = problem;
-  if (problem.errors && !rest.length) detail = "See the fields marked above.";
-  else if (rest.length) detail = rest.map((e) => `${e.field}: ${e.message}`).join("; ");
-  showProblem(box, { ...problem, detail });
-}
+// --- requests -----------------------------------------------------------------------------
 
 async function send(url, init) {
   let response;
@@ -154,8 +110,9 @@ async function upload(event) {
   clearErrors(form);
   const file = $("log-file").files[0];
   if (!file) {
-    showRequestProblem(form, $("upload-error"), { title: "No file",
-      errors: [{ loc: ["body", "file"], message: "choose a log file" }] });
+    showRequestProblem({ title: "No file",
+      errors: [{ loc: ["body", "file"], message: "choose a log file" }] }, { scope: form },
+    $("upload-error"));
     return;
   }
   const data = new FormData();
@@ -164,7 +121,7 @@ async function upload(event) {
   const { ok, status, body } = await send("/v1/flight-logs", { method: "POST", body: data });
   $("upload-submit").disabled = false;
   if (!ok) {
-    showRequestProblem(form, $("upload-error"), body);
+    showRequestProblem(body, { scope: form }, $("upload-error"));
     return;
   }
   history.replaceState(null, "", `/logs?log=${encodeURIComponent(body.id)}`);
@@ -195,7 +152,7 @@ function showLog(found) {
   if (found.status === "parsing") return true;
   if (found.status === "failed" && found.error) {
     // Errors naming the file go next to the file input, as an upload refused at once does.
-    showRequestProblem($("upload"), $("log-error"), found.error);
+    showRequestProblem(found.error, { scope: $("upload") }, $("log-error"));
   }
   if (found.status === "ready") {
     showSummary(found.summary);
@@ -250,7 +207,7 @@ async function validate(event) {
     method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(body),
   });
   if (!ok) {
-    showRequestProblem(form, $("validation-error"), v);
+    showRequestProblem(v, { scope: form }, $("validation-error"));
     return;
   }
   for (const id of ["result", "plots"]) $(id).hidden = true;

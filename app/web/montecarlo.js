@@ -3,7 +3,8 @@
 // histogram with its KDE, the SOC and voltage bands, the per-run table and a replay of run k.
 // Errors are RFC 9457 problem+json; those naming a field are shown next to it.
 
-import { $, cancelJob, load, option, queuedNote, showProblem, showRequestProblem, value, watchReadiness }
+import { $, cancelJob, clearErrors, load, option, placeFieldErrors, queuedNote, showProblem,
+  showRequestProblem, value, watchReadiness }
   from "./common.js";
 import { bandPlot, histogramPlot } from "./plot.js";
 
@@ -81,7 +82,7 @@ async function submit(event) {
   }
   const job = await response.json().catch(() => null);
   if (!response.ok) {
-    showRequestProblem(job || { title: response.statusText, status: response.status }, showFieldErrors);
+    showRequestProblem(job || { title: response.statusText, status: response.status }, placement);
     return;
   }
   startJob(job);
@@ -89,56 +90,12 @@ async function submit(event) {
 
 // --- problems -----------------------------------------------------------------------------
 
-function clearErrors(scope = document) {
-  for (const node of scope.querySelectorAll(".field-error")) node.textContent = "";
-  for (const node of scope.querySelectorAll("[data-field]")) node.removeAttribute("aria-invalid");
-  if (scope !== document) return;
-  for (const id of ["form-error", "job-error"]) {
-    $(id).hidden = true;
-    $(id).replaceChildren();
-  }
-}
-
-// The form field an error location names: the longest data-error-for that is a prefix of
-// it, after "body". The disturbance typed in "other parameter" is shown there.
-function fieldFor(loc) {
-  const parts = loc.map(String);
-  if (parts[0] === "body") parts.shift();
-  if (parts[0] === "monte_carlo" && parts[1] === "disturbances" && parts.length > 2
-      && parts[2] === otherName() && !FIXED.includes(parts[2])) parts[2] = "other";
-  for (let n = parts.length; n > 0; n -= 1) {
-    const key = parts.slice(0, n).join(".");
-    const target = document.querySelector(`[data-error-for="${CSS.escape(key)}"]`);
-    if (target) return { key, target, rest: parts.slice(n) };
-  }
-  return null;
-}
-
-// Marks the inputs of a field: the one the rest of the location names (mass_kg.std), or all.
-function markInvalid(key, rest) {
-  const exact = document.querySelector(`[data-field="${CSS.escape([key, ...rest].join("."))}"]`)
-    || document.querySelector(`[data-field="${CSS.escape(key)}"]`);
-  const inputs = exact ? [exact]
-    : document.querySelectorAll(`[data-field^="${CSS.escape(key)}."]`);
-  for (const input of inputs) input.setAttribute("aria-invalid", "true");
-}
-
-// Field errors go next to their fields; the rest, with the problem's title, above the form.
-function showFieldErrors(errors) {
-  const rest = [];
-  for (const err of errors) {
-    const found = fieldFor(err.loc || []);
-    if (!found) {
-      rest.push(err);
-      continue;
-    }
-    const { key, target, rest: below } = found;
-    const message = below.length ? `${below.join(".")}: ${err.message}` : err.message;
-    target.textContent = target.textContent ? `${target.textContent}; ${message}` : message;
-    markInvalid(key, below);
-  }
-  return rest;
-}
+// Field errors: the disturbance typed in "other parameter" is shown there.
+const placement = {
+  rename: (parts) => (parts[0] === "monte_carlo" && parts[1] === "disturbances"
+    && parts.length > 2 && parts[2] === otherName() && !FIXED.includes(parts[2])
+    ? [...parts.slice(0, 2), "other", ...parts.slice(3)] : parts),
+};
 
 // --- the job ------------------------------------------------------------------------------
 
@@ -292,7 +249,7 @@ async function replay(event) {
     // A bad k is a 422 at path.run; a run not flown a 409: both belong to the k field.
     const errors = job.errors ? job.errors.map((e) => ({ ...e, loc: ["replay"] }))
       : [{ loc: ["replay"], message: job.detail || job.title || response.statusText }];
-    showFieldErrors(errors);
+    placeFieldErrors(errors, placement);
     return;
   }
   replaying = { id: job.id, timer: null, run: Number(run) };

@@ -1,7 +1,8 @@
 // The what-if sweep page (issue 11): submit POST /v1/sweeps, poll the job, then plot energy
 // and landing SOC against the swept value (with the reserve line) and list the rows.
 
-import { $, cancelJob, load, option, queuedNote, showProblem, showRequestProblem, value, watchReadiness }
+import { $, cancelJob, clearErrors, load, option, queuedNote, showProblem, showRequestProblem, value,
+  watchReadiness }
   from "./common.js";
 import { linePlot } from "./plot.js";
 
@@ -59,38 +60,6 @@ function applyInputs() {
 
 // --- problems -----------------------------------------------------------------------------
 
-function clearErrors() {
-  for (const node of document.querySelectorAll(".field-error")) node.textContent = "";
-  for (const node of document.querySelectorAll("[data-field]")) node.removeAttribute("aria-invalid");
-  for (const id of ["form-error", "job-error"]) {
-    $(id).hidden = true;
-    $(id).replaceChildren();
-  }
-}
-
-// Field errors go next to the longest data-error-for that prefixes their location.
-function showFieldErrors(errors) {
-  const rest = [];
-  for (const err of errors) {
-    const parts = (err.loc || []).map(String);
-    if (parts[0] === "body") parts.shift();
-    let placed = false;
-    for (let n = parts.length; n > 0 && !placed; n -= 1) {
-      const key = parts.slice(0, n).join(".");
-      const target = document.querySelector(`[data-error-for="${CSS.escape(key)}"]`);
-      if (!target) continue;
-      const below = parts.slice(n).join(".");
-      const message = below ? `${below}: ${err.message}` : err.message;
-      target.textContent = target.textContent ? `${target.textContent}; ${message}` : message;
-      const input = document.querySelector(`[data-field="${CSS.escape(key)}"]`);
-      if (input) input.setAttribute("aria-invalid", "true");
-      placed = true;
-    }
-    if (!placed) rest.push(err);
-  }
-  return rest;
-}
-
 async function submit(event) {
   event.preventDefault();
   clearErrors();
@@ -105,8 +74,7 @@ async function submit(event) {
   }
   const job = await response.json().catch(() => null);
   if (!response.ok) {
-    showRequestProblem(job || { title: response.statusText, status: response.status },
-      showFieldErrors);
+    showRequestProblem(job || { title: response.statusText, status: response.status });
     return;
   }
   $("job").hidden = false;
