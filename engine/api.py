@@ -92,18 +92,42 @@ def prepare_run(mission: MissionSpec, route: NDArray[np.float64], vehicle: Vehic
     if initial_offset is not None:
         _apply_offset(state0, initial_offset)
     ap = vehicle.autopilot
+    gains = gain_table(vehicle)
     return RunInputs(
         state0=state0,
         vp=vehicle.to_array(soc0=options.initial_soc,
                             battery_ends_flight=options.battery_ends_flight),
-        gains=gain_table(vehicle),
+        gains=gains,
         wind_mean=wind.mean_ned_m_s(),
         turb=turbulence_ned(wind, mission, route, t_max, noise_cache),
         accel=np.array([ap.max_accel_m_s2, ap.max_vertical_accel_m_s2,
                         ap.max_angular_accel_rad_s2, ap.max_yaw_accel_rad_s2]),
-        landing=np.array([ap.land_slow_below_m, ap.land_speed_m_s, speed_scale]),
+        landing=np.array([ap.land_slow_below_m, ap.land_speed_m_s, speed_scale,
+                          *track_scaler(mission, route, vehicle, gains)]),
         max_steps=math.ceil(t_max / options.dt_s),
     )
+
+
+def track_scaler(mission: MissionSpec, route: NDArray[np.float64], vehicle: VehicleParams,
+                 gains: NDArray[np.float64]) -> tuple[float, float, float]:
+    """The kernel's track scaler inputs (``engine.core.inputs.RunArrays.landing[3:6]``): its
+    position gain, its time constant (s) and the acceleration feed-forward flag
+    (``autopilot.accel_feedforward``); all zero
+    but on the route of a planned ArduCopter 4.x S-curve (``navigation = "arducopter"``, not a
+    log's timed track), whose reference waits for a vehicle that lags as the firmware's does
+    (``AC_WPNav::advance_wp_target_along_track``, Copter 4.1+).
+
+    The gain is ``autopilot.pos_xy_p`` (PSC_POSXY_P) where set, else the kernel's own
+    position gain (the ``C_X`` kp of ``gains``, the run's gain table): the track error the
+    scaler reads is the one the kernel's position loop leaves, so its gain is the one the
+    firmware's formula pairs it with. The time constant is WPNAV_ACCEL / WPNAV_JERK (2.5 s
+    at the defaults).
+    """
+    ap = vehicle.autopilot
+    if ap.navigation != "arducopter" or mission.times_s is not None or math.isnan(route[0, L.R_T]):
+        return 0.0, 0.0, 0.0
+    kp = ap.pos_xy_p if ap.pos_xy_p is not None else float(gains[L.C_X, L.G_KP])
+    return kp, ap.max_accel_m_s2 / ap.wp_jerk_m_s3, 1.0 if ap.accel_feedforward else 0.0
 
 
 def _apply_offset(state0: NDArray[np.float64], offset: NDArray[np.float64]) -> None:

@@ -90,6 +90,17 @@ class AutopilotParams:
         before the landing (RTL_LOIT_TIME, default 5 s; PX4 RTL_LAND_DELAY). None / 0 (the
         engine's defaults, kept so that existing results do not move): the return flies at
         the last waypoint's altitude and lands at once. A log sets them.
+    pos_xy_p : float or None
+        PSC_POSXY_P as the ArduCopter 4.x model's track scaler uses it (1/s): the S-curve
+        reference waits for a vehicle that lags more than about 0.05 x speed / ``pos_xy_p``
+        (``engine.core.guidance.reference_clock``). None (default): the kernel's own
+        position gain, the gain of the loop that leaves the error the scaler reads (the
+        firmware pairs the formula with its own PSC_POSXY_P); 0: the reference runs on the
+        clock.
+    accel_feedforward : bool
+        The ArduCopter 4.x model feeds the S-curve's acceleration forward into the
+        position controller, as ``AC_PosControl::set_pos_vel_accel`` does (default True);
+        False: velocity feed-forward only (the engine before issue 17's track scaler).
     """
 
     gains: Literal["derived", "paper"] = "derived"
@@ -114,6 +125,8 @@ class AutopilotParams:
     rtl_alt_m: float | None = None
     rtl_speed_m_s: float | None = None
     rtl_loiter_s: float = 0.0
+    pos_xy_p: float | None = None
+    accel_feedforward: bool = True
 
     def __post_init__(self) -> None:
         if self.navigation not in NAVIGATION_MODELS:
@@ -130,6 +143,10 @@ class AutopilotParams:
         if self.rtl_speed_m_s is not None:
             _check_range("autopilot.rtl_speed_m_s", self.rtl_speed_m_s, 0.1, 50.0)
         _check_range("autopilot.rtl_loiter_s", self.rtl_loiter_s, 0.0, 3600.0)
+        if not isinstance(self.accel_feedforward, bool):
+            raise InvalidParameterError("autopilot.accel_feedforward", "must be true or false")
+        if self.pos_xy_p is not None:
+            _check_range("autopilot.pos_xy_p", self.pos_xy_p, 0.0, 20.0)
         if self.gains not in ("derived", "paper"):
             raise InvalidParameterError("autopilot.gains", "must be 'derived' or 'paper'")
         if self.rate_bandwidth_rad_s is not None:

@@ -23,7 +23,16 @@ vectoriser's alias checks few): ``p``, read only, and ``m``, the memory it updat
 ``P_TARGET`` + 0..3 the carrot north, east, down (m) and yaw (rad), ``P_SPEED`` the leg speed
 limit (m/s), ``P_CAP`` the extra limit on the descent speed (m/s), ``P_FF`` + 0..2 the velocity
 feed-forward north, east, down (m/s) of a timed route (zero otherwise): added to the position
-loops' limited outputs, before the acceleration slew.
+loops' limited outputs, before the acceleration slew; ``P_FF`` + 3..5 the acceleration
+feed-forward north, east, down (m/s²) of an ArduCopter S-curve reference (zero otherwise, and
+then the outputs are those without it, bit for bit): the horizontal part becomes tilt added to
+the velocity loops' outputs (``U' = -g Θ``, ``V' = g Φ``, small angles), within the tilt limit;
+the vertical part scales the hover trim by ``sqrt(1 - a_down / g)`` (thrust ~ Ω²), as
+ArduCopter's position controller adds the S-curve's acceleration to its own
+(``AC_PosControl::set_pos_vel_accel``). ``P_TRACK`` + 0..2 are read by the guidance only
+(``engine.core.guidance.guide_timed``): the track scaler's position gain (0: the timed route
+runs on the clock), its filter time constant (s), and 1.0 where the route is an S-curve
+reference whose acceleration is fed forward.
 
 ``m`` rows: ``M_PID`` + ``ch * NM + M_*`` the PID memory, ``M_LAST`` + 0..5 the last commanded
 NED velocity and body rates P, Q, R, ``M_OMEGA`` + 0..3 the output rotor speed commands.
@@ -47,7 +56,8 @@ P_TARGET = P_ACCEL + 4
 P_SPEED = P_TARGET + 4
 P_CAP = P_SPEED + 1
 P_FF = P_CAP + 1
-NP = P_FF + 3
+P_TRACK = P_FF + 6
+NP = P_TRACK + 3
 
 M_PID = 0
 M_LAST = L.NCHAN * L.NM
@@ -73,6 +83,29 @@ def pid(p: np.ndarray, m: np.ndarray, ch: int, err: float, dt_s: float, c: int,
     out: float = min(max(raw, lo), hi)
     step = ki * err * dt_s
     # Clamping anti-windup: integrate unless saturated and the step pushes further out.
+    m[k + L.M_INT * W] = integ + step if (out == raw or step * (raw - out) < 0.0) else integ
+    return out
+
+
+@njit
+def pid_ff(p: np.ndarray, m: np.ndarray, ch: int, err: float, ff: float, dt_s: float, c: int,
+           W: int) -> float:  # fmt: skip
+    """:func:`pid` with a feed-forward ``ff`` added to its output inside the output limits, so
+    that the integrator can still work against it and stops only when the sum saturates
+    (``ff`` = 0: the same numbers as :func:`pid`)."""
+    g = (P_GAINS + ch * L.NG) * W + c
+    kp, ki, kd = p[g + L.G_KP * W], p[g + L.G_KI * W], p[g + L.G_KD * W]
+    lo, hi, nf = p[g + L.G_LO * W], p[g + L.G_HI * W], p[g + L.G_N * W]
+    k = (M_PID + ch * L.NM) * W + c
+    der_mem = m[k + L.M_DER * W]
+    der_new = (der_mem + nf * (err - m[k + L.M_PREV * W])) / (1.0 + nf * dt_s)
+    der = der_new if kd != 0.0 else 0.0
+    m[k + L.M_DER * W] = der_new if kd != 0.0 else der_mem
+    m[k + L.M_PREV * W] = err
+    integ = m[k + L.M_INT * W]
+    raw = kp * err + integ + kd * der + ff
+    out: float = min(max(raw, lo), hi)
+    step = ki * err * dt_s
     m[k + L.M_INT * W] = integ + step if (out == raw or step * (raw - out) < 0.0) else integ
     return out
 
@@ -174,8 +207,10 @@ def control(s: np.ndarray, vp: np.ndarray, p: np.ndarray, m: np.ndarray, dt_s: f
         vnc = last_e + dvn * dmax / dnorm if slewed else vnc
         m[M_LAST * W + c], m[(M_LAST + 1) * W + c] = unc, vnc
         # NED velocity -> NED tilt (Eq. 43-46), then to body axes by the yaw (Eq. 51).
-        th_star = pid(p, m, L.C_U, unc - vn, dt_s, c, W)
-        ph_star = pid(p, m, L.C_V, vnc - ve, dt_s, c, W)
+        # The acceleration feed-forward as tilt (zero but on S-curve references).
+        g_inv = 1.0 / vp[L.V_G * W + c]
+        th_star = pid_ff(p, m, L.C_U, unc - vn, -p[(P_FF + 3) * W + c] * g_inv, dt_s, c, W)
+        ph_star = pid_ff(p, m, L.C_V, vnc - ve, p[(P_FF + 4) * W + c] * g_inv, dt_s, c, W)
         theta_c = cpsi * th_star - spsi * ph_star
         phi_c = spsi * th_star + cpsi * ph_star
         # Attitude -> body rate -> u2, u3 (Eq. 37-40).
@@ -198,6 +233,7 @@ def control(s: np.ndarray, vp: np.ndarray, p: np.ndarray, m: np.ndarray, dt_s: f
         w_c = _slew(w_c, m, 2, acc_v * dt_s, c, W)
         tiltcos = max(cphi * cth, 0.5)
         u1 = vp[L.V_OMEGA_HOVER * W + c] / math.sqrt(tiltcos)
+        u1 *= math.sqrt(max(1.0 - p[(P_FF + 5) * W + c] * g_inv, 0.1))  # 1.0 without it
         u1 += pid(p, m, L.C_W, w_c - vd, dt_s, c, W)
 
         # Mixer (Eq. 33).

@@ -11,6 +11,11 @@ index  meaning
 1      time spent holding at that point (s), -1 while not yet reached
 2      commanded yaw (rad), kept when the carrot is straight above or below
 3      1.0 once the last route point was reached
+4      timed route with a track scaler: the reference time (s) the setpoint is at
+5      its filtered time scale (ArduCopter's ``_track_scalar_dt``, 0..1)
+6      time (s) of the previous guidance step
+7-9    vehicle position north, east, down (m) at the previous guidance step
+10     1.0 once the reference clock has run a step
 =====  ====================================================================
 """
 
@@ -25,7 +30,11 @@ from engine.core import autopilot as AP
 from engine.core import layout as L
 
 G_LEG, G_HOLD, G_YAW, G_DONE = 0, 1, 2, 3
-NGS = 4
+G_TAU, G_SCALE, G_T_PREV, G_X_PREV, G_RUN = 4, 5, 6, 7, 10  # G_X_PREV + 0..2: N, E, D
+NGS = 11
+
+#: ArduCopter's margin in the track scaler, "a 5% buffer for short term variation".
+TRACK_SCALER_MARGIN = 0.05
 
 #: Radius (m) within which the final landing point counts as reached (touch-down).
 LANDING_RADIUS_M = 0.3
@@ -79,32 +88,116 @@ TIMED_YAW_SPEED_M_S = 1.0
 
 
 @njit
+def reference_clock(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: float, z: float,
+                    ap_in: np.ndarray, c: int, W: int) -> float:  # fmt: skip
+    """The reference time of a timed route with a track scaler (``ap_in[P_TRACK]`` > 0).
+
+    ArduCopter 4.1+ (``AC_WPNav::advance_wp_target_along_track``) advances its S-curve by
+    ``_track_scalar_dt * dt``: along the direction of the target velocity v_t (3-D),
+    ``scaler = clamp(0.05 + (track_velocity - kP * track_error) / |v_t|, 0, 1)`` (1 where the
+    target is at rest), low-pass filtered with the time constant WPNAV_ACCEL / WPNAV_JERK
+    (``ap_in[P_TRACK + 1]``). The target the vehicle flew to, and its velocity, are the
+    previous step's autopilot inputs; the vehicle's velocity is its position difference over
+    the step (no trigonometry, no library call: only square roots and divisions). Where the
+    reference rests (a delay: samples at the same point, or past the route's end) its time
+    runs with the clock, as the firmware's delay is a timer while the filter recovers
+    towards 1.
+    """
+    kp, tc = ap_in[AP.P_TRACK * W + c], ap_in[(AP.P_TRACK + 1) * W + c]
+    px = gs[G_X_PREV]
+    if gs[G_RUN] == 0.0:
+        gs[G_RUN], gs[G_TAU], gs[G_SCALE] = 1.0, t, 1.0
+    else:
+        dt = t - gs[G_T_PREV]
+        vtn, vte = ap_in[AP.P_FF * W + c], ap_in[(AP.P_FF + 1) * W + c]
+        vtd = ap_in[(AP.P_FF + 2) * W + c]
+        v2 = vtn * vtn + vte * vte + vtd * vtd
+        want = 1.0
+        if v2 > 1e-12 and dt > 0.0:
+            inv_v = 1.0 / math.sqrt(v2)
+            err = ((ap_in[AP.P_TARGET * W + c] - x) * vtn
+                   + (ap_in[(AP.P_TARGET + 1) * W + c] - y) * vte
+                   + (ap_in[(AP.P_TARGET + 2) * W + c] - z) * vtd) * inv_v  # fmt: skip
+            vel = ((x - px) * vtn + (y - gs[G_X_PREV + 1]) * vte
+                   + (z - gs[G_X_PREV + 2]) * vtd) * inv_v / dt  # fmt: skip
+            want = min(max(TRACK_SCALER_MARGIN + (vel - kp * err) * inv_v, 0.0), 1.0)
+        scale = gs[G_SCALE]
+        scale += (want - scale) * min(dt / tc, 1.0)
+        gs[G_SCALE] = scale
+        k = int(gs[G_LEG])
+        rest = (gs[G_TAU] >= route[k, L.R_T] or (route[k, L.R_X] == route[k - 1, L.R_X]
+                and route[k, L.R_Y] == route[k - 1, L.R_Y]
+                and route[k, L.R_Z] == route[k - 1, L.R_Z]))  # fmt: skip
+        gs[G_TAU] += dt if rest else scale * dt
+    gs[G_T_PREV] = t
+    gs[G_X_PREV], gs[G_X_PREV + 1], gs[G_X_PREV + 2] = x, y, z
+    return gs[G_TAU]
+
+
+@njit
+def _sample_velocity(route: np.ndarray, k: int) -> tuple[float, float, float, float]:
+    """Mean velocity on the sample interval ``k - 1 -> k`` and its mid time (zero velocity
+    outside the route, at the ends' times)."""
+    m = route.shape[0]
+    if k < 1:
+        return 0.0, 0.0, 0.0, route[0, L.R_T]
+    if k > m - 1:
+        return 0.0, 0.0, 0.0, route[m - 1, L.R_T]
+    t0, t1 = route[k - 1, L.R_T], route[k, L.R_T]
+    inv = 1.0 / (t1 - t0) if t1 > t0 else 0.0
+    return ((route[k, L.R_X] - route[k - 1, L.R_X]) * inv,
+            (route[k, L.R_Y] - route[k - 1, L.R_Y]) * inv,
+            (route[k, L.R_Z] - route[k - 1, L.R_Z]) * inv, 0.5 * (t0 + t1))  # fmt: skip
+
+
+@njit
 def guide_timed(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: float, z: float,
                 radius_m: float, ap_in: np.ndarray, c: int, W: int) -> None:  # fmt: skip
     """Guidance of lane ``c`` on a timed route (``route[:, R_T]`` finite) at time ``t`` (s).
 
-    The setpoint moves along the legs at their times: on the leg ``k - 1 -> k`` active at ``t``
-    it is interpolated linearly in time, and the leg's velocity is the feed-forward
-    (``autopilot.P_FF``); the leg speed limits the correction on top of it. After the last
-    time the setpoint rests at the last point, and the route is done once the vehicle is
-    within ``radius_m`` of it; a landing is done on its leg once the vehicle is within
-    :data:`LANDING_RADIUS_M` of the ground. The yaw follows the
+    The setpoint moves along the legs at their times: on the leg ``k - 1 -> k`` active at the
+    reference time it is interpolated linearly in time, and the leg's velocity is the
+    feed-forward (``autopilot.P_FF``); the leg speed limits the correction on top of it. The
+    reference time is ``t`` unless the run has a track scaler (``autopilot.P_TRACK`` > 0, an
+    ArduCopter 4.x S-curve reference): then :func:`reference_clock`, which waits for a
+    vehicle that lags. On an S-curve reference (``P_TRACK + 2`` = 1) the velocity
+    feed-forward is interpolated between the samples' mean velocities and their slope is the
+    acceleration feed-forward (``P_FF + 3..5``); elsewhere both stay as they were (zero
+    acceleration). After the last time the setpoint rests at the last point, and the route
+    is done once the vehicle is within ``radius_m`` of it; a landing is done on its leg once
+    the vehicle is within :data:`LANDING_RADIUS_M` of the ground. The yaw follows the
     reference velocity where it is faster than :data:`TIMED_YAW_SPEED_M_S`, else it is held.
     """
     m = route.shape[0]
+    tau = t
+    if ap_in[AP.P_TRACK * W + c] > 0.0:
+        tau = reference_clock(route, gs, t, x, y, z, ap_in, c, W)
     k = int(gs[G_LEG])
-    while k < m - 1 and route[k, L.R_T] <= t:
+    while k < m - 1 and route[k, L.R_T] <= tau:
         k += 1
     gs[G_LEG] = k
     t0, t1 = route[k - 1, L.R_T], route[k, L.R_T]
     ax, ay, az = route[k - 1, L.R_X], route[k - 1, L.R_Y], route[k - 1, L.R_Z]
     dx, dy, dz = route[k, L.R_X] - ax, route[k, L.R_Y] - ay, route[k, L.R_Z] - az
     vn = ve = vd = 0.0
+    an = ae = ad = 0.0
     f = 1.0
-    if t < t1:
+    if tau < t1:
         inv = 1.0 / (t1 - t0)
-        f = min(max((t - t0) * inv, 0.0), 1.0)
+        f = min(max((tau - t0) * inv, 0.0), 1.0)
         vn, ve, vd = dx * inv, dy * inv, dz * inv
+        if ap_in[(AP.P_TRACK + 2) * W + c] != 0.0:
+            # Piecewise-linear velocity through the intervals' mid times: its slope is the
+            # acceleration, towards the next interval in the second half, from the last one
+            # in the first half.
+            mid = 0.5 * (t0 + t1)
+            j = k + 1 if tau >= mid else k - 1
+            wn, we, wd, wmid = _sample_velocity(route, j)
+            span = wmid - mid
+            if span != 0.0:
+                an, ae, ad = (wn - vn) / span, (we - ve) / span, (wd - vd) / span
+                off = tau - mid
+                vn, ve, vd = vn + an * off, ve + ae * off, vd + ad * off
     tx, ty, tz = ax + f * dx, ay + f * dy, az + f * dz
     if vn * vn + ve * ve > TIMED_YAW_SPEED_M_S * TIMED_YAW_SPEED_M_S:  # no hypot call
         gs[G_YAW] = math.atan2(ve, vn)
@@ -115,7 +208,7 @@ def guide_timed(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: float,
             # fast the log came down (the ground stops a vehicle; the model has no ground).
             if z >= route[k, L.R_Z] - LANDING_RADIUS_M:
                 gs[G_DONE] = 1.0
-        elif t >= t1 and ex * ex + ey * ey + ez * ez <= radius_m * radius_m:
+        elif tau >= t1 and ex * ex + ey * ey + ez * ez <= radius_m * radius_m:
             gs[G_DONE] = 1.0
     ap_in[AP.P_TARGET * W + c], ap_in[(AP.P_TARGET + 1) * W + c] = tx, ty
     ap_in[(AP.P_TARGET + 2) * W + c] = tz
@@ -124,3 +217,5 @@ def guide_timed(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: float,
     ap_in[AP.P_CAP * W + c] = 1e9
     ap_in[AP.P_FF * W + c], ap_in[(AP.P_FF + 1) * W + c] = vn, ve
     ap_in[(AP.P_FF + 2) * W + c] = vd
+    ap_in[(AP.P_FF + 3) * W + c], ap_in[(AP.P_FF + 4) * W + c] = an, ae
+    ap_in[(AP.P_FF + 5) * W + c] = ad

@@ -37,10 +37,12 @@ class RunArrays(NamedTuple):
     yaw0: NDArray[np.float64]
     #: (R, 4) slew limits of the commanded velocity and rates (``autopilot.control``).
     accel: NDArray[np.float64]
-    #: (R, 3) final landing: below ``landing[0]`` metres on the landing leg, descend at no more
-    #: than ``landing[1]`` m/s (ArduCopter's LAND_ALT_LOW and LAND_SPEED); ``landing[2]``: the
+    #: (R, 3 or 6) final landing: below ``landing[0]`` metres on the landing leg, descend at no
+    #: more than ``landing[1]`` m/s (ArduCopter's LAND_ALT_LOW and LAND_SPEED); ``landing[2]``: the
     #: run's factor on the route's leg speeds (1.0; a cruise-speed sweep flies one route built
-    #: at 1 m/s with each run's speed here).
+    #: at 1 m/s with each run's speed here). Optional ``landing[3:6]`` (R, 6): a timed route's
+    #: track scaler gain (0: on the clock), its time constant (s), and 1.0 to feed an S-curve
+    #: reference's acceleration forward (``engine.core.guidance.guide_timed``).
     landing: NDArray[np.float64]
     #: (R,) int64: steps before a flight counts as over its time limit.
     max_steps: NDArray[np.int64]

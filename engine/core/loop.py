@@ -256,6 +256,8 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
                 ap_in[(AP.P_GAINS + ch * L.NG + i) * W + c] = gains[r, ch, i]
         for i in range(4):
             ap_in[(AP.P_ACCEL + i) * W + c] = accel[r, i]
+        for i in range(min(landing.shape[1] - 3, 3)):  # track scaler (guide_timed), if given
+            ap_in[(AP.P_TRACK + i) * W + c] = landing[r, 3 + i]
         gs[c, G_LEG], gs[c, G_HOLD], gs[c, G_YAW] = 1.0, -1.0, yaw0[r]
     dt_c = dt_s * ctrl_every
     half = 0.5 * dt_s
