@@ -43,3 +43,12 @@ async def test_unknown_navigation_model_is_a_problem_naming_the_field(service):
     assert r.status_code == 422
     assert r.headers["content-type"] == PROBLEM
     assert [e["field"] for e in r.json()["errors"]] == ["body.params.autopilot.navigation"]
+
+
+async def test_bad_track_scaler_gain_is_a_problem_naming_the_field(service):
+    r = await service.client.post("/v1/vehicles", json={
+        "name": "bad", "params": {"autopilot": {"navigation": "arducopter",
+                                                "pos_xy_p": -1.0}}})  # fmt: skip
+    assert r.status_code == 422
+    assert r.headers["content-type"] == PROBLEM
+    assert [e["field"] for e in r.json()["errors"]] == ["body.params.autopilot.pos_xy_p"]

@@ -135,10 +135,12 @@ def test_a_delay_stops_at_the_waypoint_and_the_kernel_follows() -> None:
     ground = np.hypot(result.column("vn_m_s"), result.column("ve_m_s"))
     window = (t > held.min() + 2.0) & (t < held.max())
     assert ground[window].max() < 0.3
+    # The track scaler holds the reference back a little at each start and stop (2.2 s in
+    # all here, tests/engine/test_track_scaler.py).
     assert result.flight_time_s == pytest.approx(plan.duration_s, abs=3.0)
-    # The kernel overshoots the S-curve reference by about a metre at each stop (no
-    # acceleration feed-forward in its timed guidance), so the track is a little longer.
-    assert 90.0 <= flown_distance_m(result.series) <= 90.0 * 1.08
+    # With the S-curve's acceleration fed forward the kernel stops within 0.15 m of each
+    # waypoint (1.2 m past it with velocity feed-forward only), so the track is barely longer.
+    assert 90.0 <= flown_distance_m(result.series) <= 90.0 * 1.02
     assert result.summary()["distance_flown_m"] == flown_distance_m(result.series)
     assert [w["index"] for w in result.summary()["waypoints"]] == [0, 1, 2]
     # The per-manoeuvre table cuts the sampled reference at the waypoints, the delay a hover.
