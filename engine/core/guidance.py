@@ -131,7 +131,8 @@ def reference_clock(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: fl
         gs[G_TAU] += dt if rest else scale * dt
     gs[G_T_PREV] = t
     gs[G_X_PREV], gs[G_X_PREV + 1], gs[G_X_PREV + 2] = x, y, z
-    return gs[G_TAU]
+    tau: float = gs[G_TAU]
+    return tau
 
 
 @njit
