@@ -1,13 +1,18 @@
 """Long survey flown with each navigation model: the lookahead follower, the ArduCopter 4.x
-S-curve, ArduCopter before 4.1 (at the pre-4.1 default WPNAV_ACCEL = 1 m/s² and at the
+S-curve (with its track scaler and acceleration feed-forward, and each of them off: issue 17's
+"as flown" items), ArduCopter before 4.1 (at the pre-4.1 default WPNAV_ACCEL = 1 m/s² and at the
 M690A's 2.5 m/s²) and PX4 (its defaults: MPC_ACC_HOR 3 m/s², MPC_JERK_AUTO 4 m/s³).
 
 Prints flight time, energy, final SOC, flown distance and waypoint passes of each
-(figures in docs/navigation.md): ``.venv/bin/python tests/benchmarks/bench_navigation.py``.
+(figures in docs/navigation.md): ``.venv/bin/python tests/benchmarks/bench_navigation.py``;
+``--sensitivity`` the planned durations under changes, ``--stop`` the overshoot at a stop with
+the track scaler and the acceleration feed-forward on and off, ``--speed`` the wall time of
+the long survey at dt 1 ms.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import replace
@@ -15,10 +20,13 @@ from dataclasses import replace
 import numpy as np
 
 from engine import simulate
+from engine.api import SimOptions
+from engine.mission import MissionSpec
 from engine.navigation import plan_arducopter, plan_legacy, plan_px4
 from engine.presets import M690A
 from engine.reference import LONG_SURVEY, LONG_SURVEY_MEASURED_ENERGY_J, LONG_SURVEY_MEASURED_TIME_S
 from engine.vehicle import VehicleParams
+from engine.wind import WindSpec
 
 
 def sensitivity() -> None:
@@ -46,12 +54,65 @@ def sensitivity() -> None:
     print("arducopter, WPNAV_ACCEL_C 2.5", f"{plan_arducopter(mission, ac44).duration_s:.2f} s")
 
 
+def stop() -> None:
+    """Overshoot at a stop (the mission of test_a_delay_stops_at_the_waypoint_and_the_kernel_
+    follows, dt 2 ms) with the track scaler and the acceleration feed-forward on and off."""
+    mission = MissionSpec(np.array([[0, 0, -10.0], [40, 0, -10], [40, 40, -10]]),
+                          hold_s=np.array([0.0, 6.0, 0.0]), return_to_start=False,
+                          land=False)  # fmt: skip
+    for p, ff in ((0.0, False), (0.0, True), (None, False), (None, True)):
+        v = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter",
+                                                 pos_xy_p=p, accel_feedforward=ff))  # fmt: skip
+        r = simulate(mission, v, options=SimOptions(dt_s=0.002))
+        t, x, y = r.column("time_s"), r.column("x_m"), r.column("y_m")
+        first = (t > 5.0) & (t < 30.0) & (np.abs(y) < 1.0)
+        ground = np.hypot(r.column("vn_m_s"), r.column("ve_m_s"))
+        print(f"pos_xy_p={p} accel_feedforward={ff}: overshoot {x[first].max() - 40.0:.3f} m, "
+              f"peak {ground[first].max():.3f} m/s, flight {r.flight_time_s:.2f} s "
+              f"(plan {plan_arducopter(mission, v).duration_s:.2f} s)")  # fmt: skip
+    # A vehicle that cannot keep up: a 150 m leg at 5 m/s into a 12 m/s headwind.
+    leg = MissionSpec(np.array([[0, 0, -10.0], [150, 0, -10]]), takeoff=False,
+                      return_to_start=False, land=False)  # fmt: skip
+    for p in (None, 0.0):
+        v = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter",
+                                                 pos_xy_p=p))  # fmt: skip
+        route = plan_arducopter(leg, v).route
+        r = simulate(leg, v, WindSpec(speed_m_s=12.0), options=SimOptions(dt_s=0.005))
+        x, k = r.column("x_m"), r.column("leg").astype(int)
+        cruise = (x > 40.0) & (x < 110.0)
+        print(f"headwind 12 m/s, pos_xy_p={p}: flight {r.flight_time_s:.2f} s "
+              f"(plan {plan_arducopter(leg, v).duration_s:.2f} s), ground speed "
+              f"{r.column('vn_m_s')[cruise].mean():.2f} m/s, target ahead by "
+              f"{(route[k - 1, 0] - x)[cruise].max():.2f}-{(route[k, 0] - x)[cruise].max():.2f} m")
+
+
+def speed() -> None:
+    """Wall time of the long survey at dt 1 ms, lookahead and arducopter, 5 runs each (run it
+    on two branches in the same minute to compare)."""
+    ac = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter"))
+    simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind, options=SimOptions(dt_s=0.01))
+    for name, v in (("lookahead", M690A), ("arducopter", ac)):
+        walls = []
+        for _ in range(5):
+            t = time.perf_counter()
+            simulate(LONG_SURVEY.mission, v, LONG_SURVEY.wind, options=SimOptions(dt_s=0.001))
+            walls.append(time.perf_counter() - t)
+        print(name, f"dt 1 ms wall min {min(walls):.3f} s median {sorted(walls)[2]:.3f} s",
+              f"load {os.getloadavg()[0]:.2f}")
+
+
 def main() -> None:
     if "--sensitivity" in sys.argv:
         sensitivity()
         return
+    if "--stop" in sys.argv:
+        stop()
+        return
+    if "--speed" in sys.argv:
+        speed()
+        return
 
-    def nav(model: str, **changes: float) -> VehicleParams:
+    def nav(model: str, **changes: float | bool) -> VehicleParams:
         return M690A.with_changes(autopilot=replace(M690A.autopilot, navigation=model,
                                                     **changes))  # fmt: skip
 
@@ -69,6 +130,11 @@ def main() -> None:
     runs = (
         ("lookahead", M690A),
         ("arducopter", ac),
+        ("arducopter PSC_POSXY_P 1.0", nav("arducopter", pos_xy_p=1.0)),
+        ("arducopter on the clock (pos_xy_p 0)", nav("arducopter", pos_xy_p=0.0)),
+        ("arducopter scaler, no accel FF", nav("arducopter", accel_feedforward=False)),
+        ("arducopter as before (clock, no accel FF)",
+         nav("arducopter", pos_xy_p=0.0, accel_feedforward=False)),
         ("legacy WPNAV_ACCEL 1.0", legacy),
         ("px4", px4),
     )

@@ -9,7 +9,8 @@ item k is the time between the start of item k and the start of item k + 1 (Ardu
 PX4 log an item when it starts, so when the previous one is done; the last item, ended by
 a mode change, has none). The predicted leg time is the planned reference's time between
 the passes of the same items (the take-off leg from the plan's start). ``--kernel`` also
-flies the log's own model and the lookahead follower through the kernel and reports the
+flies the log's own model, the ArduCopter 4.x S-curve (with its track scaler and
+acceleration feed-forward) and the lookahead follower through the kernel and reports the
 passes of the flown track (``engine.navigation.waypoint_passes``), for missions without
 delays.
 """
@@ -112,9 +113,13 @@ def main() -> None:
             print("  (not flown through the kernel: a flown pass of a waypoint with a delay "
                   "falls anywhere in the delay, so its legs are not comparable)")
         elif args.kernel:
-            for label, v in (("flown " + vehicle.autopilot.navigation, vehicle),
-                             ("flown lookahead", vehicle.with_changes(autopilot=replace(
-                                 vehicle.autopilot, navigation="lookahead")))):  # fmt: skip
+            flights = [("flown " + vehicle.autopilot.navigation, vehicle)]
+            if vehicle.autopilot.navigation != "arducopter":  # the 4.x S-curve as flown too
+                flights.append(("flown arducopter", vehicle.with_changes(autopilot=replace(
+                    vehicle.autopilot, navigation="arducopter"))))  # fmt: skip
+            flights.append(("flown lookahead", vehicle.with_changes(autopilot=replace(
+                vehicle.autopilot, navigation="lookahead"))))  # fmt: skip
+            for label, v in flights:
                 r = simulate(mission, v, rep.wind, SimOptions(dt_s=0.005))
                 rows = waypoint_passes(r.series, mission)
                 flown = [w["time_s"] if w["time_s"] is not None else math.nan for w in rows]
