@@ -167,6 +167,26 @@ def test_log_replays_and_other_models_ignore_the_scaler() -> None:
     assert track_scaler(LEG, flight_route(LEG, v), v, gain_table(v))[::2] == (1.0, 0.0)
 
 
+def test_scaled_lanes_equal_runs_flown_alone() -> None:
+    """Each lane of a block keeps its own reference clock: a batch of S-curve runs in winds
+    from calm to a headwind they cannot keep up with gives the numbers of each run alone."""
+    from engine.batch import simulate_batch
+    from engine.core.loop import LANES
+
+    vehicles = [_vehicle().with_changes(mass_kg=M690A.mass_kg * (1.0 + 0.01 * i))
+                for i in range(LANES)]  # fmt: skip
+    winds = [WindSpec(speed_m_s=0.8 * i) for i in range(LANES)]
+    opts = SimOptions(dt_s=0.01)
+    batch = simulate_batch(LEG, vehicles, winds, opts, threads=1)
+    times = []
+    for i in (0, LANES - 1):
+        alone = simulate(LEG, vehicles[i], winds[i], opts)
+        assert batch.result(i).energy_j == alone.energy_j
+        np.testing.assert_array_equal(batch.result(i).series, alone.series)
+        times.append(alone.flight_time_s)
+    assert times[1] > times[0] + 10.0  # the 12 m/s headwind lane waited
+
+
 @pytest.mark.parametrize(("changes", "field"), [
     ({"pos_xy_p": -1.0}, "autopilot.pos_xy_p"),
     ({"pos_xy_p": math.inf}, "autopilot.pos_xy_p"),
