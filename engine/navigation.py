@@ -24,7 +24,11 @@
 * ``"px4"``: the PX4 multicopter mission trajectory (:mod:`engine.nav_px4`).
 
 A firmware reference is sampled every :data:`SAMPLE_S` and handed to the kernel as a
-timed route (``engine.core.guidance.guide_timed``): no kernel code of its own.
+timed route (``engine.core.guidance.guide_timed``). The ArduCopter 4.x reference is flown as
+the firmware flies it: its clock waits for a vehicle that lags (the track scaler of
+``AC_WPNav::advance_wp_target_along_track``) and its acceleration is fed forward
+(``engine.api.track_scaler`` sets the run's inputs; ``autopilot.pos_xy_p`` and
+``autopilot.accel_feedforward``).
 """
 
 from __future__ import annotations
