@@ -167,7 +167,7 @@ window.fetch = async (input, init = {}) => {
 };
 
 // --- readiness (issue 14): /ready is 503 while the workers start (a first start compiles the
-// kernels, about 90 s); the page says so and polls until the server is ready. -------------
+// kernels, 37-44 s on 2 idle cores, docs/benchmarks.md); the page says so and polls until the server is ready. -------------
 export const readiness = { ready: false, detail: "" };
 const READY_POLL_MS = 1000;
 const WARMING = "Workers warming up: queued jobs start when they are ready";
@@ -194,7 +194,7 @@ export async function watchReadiness(node, onChange = () => {}) {
     node.hidden = ready;
     node.dataset.ready = String(ready);
     node.textContent = ready ? "" : `${WARMING}${detail ? ` (${detail})` : " (on a first start "
-      + "the kernels compile, about 90 s)"}.`;
+      + "the kernels compile, under a minute)"}.`;
   }
   if (changed) onChange(readiness);
   if (!ready) setTimeout(() => watchReadiness(node, onChange), READY_POLL_MS);
