@@ -66,33 +66,11 @@ NMEM = M_OMEGA + 4
 
 
 @njit
-def pid(p: np.ndarray, m: np.ndarray, ch: int, err: float, dt_s: float, c: int,
-        W: int) -> float:  # fmt: skip
-    """One step of PID channel ``ch`` of lane ``c`` on error ``err``; updates its memory."""
-    g = (P_GAINS + ch * L.NG) * W + c
-    kp, ki, kd = p[g + L.G_KP * W], p[g + L.G_KI * W], p[g + L.G_KD * W]
-    lo, hi, nf = p[g + L.G_LO * W], p[g + L.G_HI * W], p[g + L.G_N * W]
-    k = (M_PID + ch * L.NM) * W + c
-    der_mem = m[k + L.M_DER * W]
-    der_new = (der_mem + nf * (err - m[k + L.M_PREV * W])) / (1.0 + nf * dt_s)
-    der = der_new if kd != 0.0 else 0.0
-    m[k + L.M_DER * W] = der_new if kd != 0.0 else der_mem
-    m[k + L.M_PREV * W] = err
-    integ = m[k + L.M_INT * W]
-    raw = kp * err + integ + kd * der
-    out: float = min(max(raw, lo), hi)
-    step = ki * err * dt_s
-    # Clamping anti-windup: integrate unless saturated and the step pushes further out.
-    m[k + L.M_INT * W] = integ + step if (out == raw or step * (raw - out) < 0.0) else integ
-    return out
-
-
-@njit
 def pid_ff(p: np.ndarray, m: np.ndarray, ch: int, err: float, ff: float, dt_s: float, c: int,
            W: int) -> float:  # fmt: skip
-    """:func:`pid` with a feed-forward ``ff`` added to its output inside the output limits, so
-    that the integrator can still work against it and stops only when the sum saturates
-    (``ff`` = 0: the same numbers as :func:`pid`)."""
+    """One step of PID channel ``ch`` of lane ``c`` on error ``err``, with a feed-forward
+    ``ff`` added to its output inside the output limits, so that the integrator can still work
+    against it and stops only when the sum saturates; updates its memory."""
     g = (P_GAINS + ch * L.NG) * W + c
     kp, ki, kd = p[g + L.G_KP * W], p[g + L.G_KI * W], p[g + L.G_KD * W]
     lo, hi, nf = p[g + L.G_LO * W], p[g + L.G_HI * W], p[g + L.G_N * W]
@@ -106,8 +84,17 @@ def pid_ff(p: np.ndarray, m: np.ndarray, ch: int, err: float, ff: float, dt_s: f
     raw = kp * err + integ + kd * der + ff
     out: float = min(max(raw, lo), hi)
     step = ki * err * dt_s
+    # Clamping anti-windup: integrate unless saturated and the step pushes further out.
     m[k + L.M_INT * W] = integ + step if (out == raw or step * (raw - out) < 0.0) else integ
     return out
+
+
+@njit
+def pid(p: np.ndarray, m: np.ndarray, ch: int, err: float, dt_s: float, c: int,
+        W: int) -> float:  # fmt: skip
+    """One step of PID channel ``ch`` of lane ``c`` on error ``err``; updates its memory
+    (:func:`pid_ff` without a feed-forward: with ``nsz`` the ``+ 0.0`` folds away)."""
+    return pid_ff(p, m, ch, err, 0.0, dt_s, c, W)
 
 
 @njit
