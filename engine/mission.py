@@ -85,6 +85,10 @@ class MissionSpec:
         ``return_to_start=False`` and no ``hold_s``; with ``land`` the last waypoint is the
         touch-down point, on the ground (z = 0). The leg speeds limit the correction toward
         the moving setpoint, on top of the legs' own velocity.
+    spline : ndarray(bool, ndim=1), shape (n,), optional
+        True where the leg ending at the waypoint is a spline (NAV_SPLINE_WAYPOINT): the
+        ArduCopter 4.x model flies it on a cubic Hermite curve (:mod:`engine.spline`); the
+        other models fly it straight. Not with ``times_s``.
     """
 
     waypoints_ned_m: NDArray[np.float64]
@@ -100,6 +104,7 @@ class MissionSpec:
     #: Index of each waypoint in the source file (for per-item reports); defaults to 0..n-1.
     source_indices: NDArray[np.int64] | None = field(default=None)
     times_s: NDArray[np.float64] | None = None
+    spline: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         wps = np.asarray(self.waypoints_ned_m, dtype=np.float64)
@@ -148,6 +153,8 @@ class MissionSpec:
             if idx.shape != (n,):
                 raise InvalidParameterError("source_indices", f"must have shape ({n},)")
             object.__setattr__(self, "source_indices", idx)
+        if self.spline is not None:
+            object.__setattr__(self, "spline", self._checked_spline(n))
         if self.times_s is not None:
             object.__setattr__(self, "times_s", self._checked_times(wps))
         # All waypoints at one point (the cheap test first): the route may be that point alone,
@@ -172,6 +179,7 @@ class MissionSpec:
             "name": str(self.name),
             "source_indices": c.floats(self.source_indices),
             "times_s": c.floats(self.times_s),
+            "spline": None if self.spline is None else [bool(v) for v in self.spline],
         }
 
     @classmethod
@@ -195,11 +203,30 @@ class MissionSpec:
         for key in ("takeoff", "return_to_start", "land"):
             if key in d:
                 values[key] = c.flag(d, key, "")
+        if d.get("spline") is not None:
+            if not isinstance(d["spline"], list | tuple):
+                raise InvalidParameterError("spline", "must be a list of true/false")
+            for i, v in enumerate(d["spline"]):
+                if not isinstance(v, bool):
+                    raise InvalidParameterError(f"spline[{i}]", f"must be true or false, got {v!r}")
+            values["spline"] = np.array(d["spline"], dtype=bool)
         if "name" in d:
             if not isinstance(d["name"], str):
                 raise InvalidParameterError("name", "must be a string")
             values["name"] = d["name"]
         return cls(**values)
+
+    def _checked_spline(self, n: int) -> NDArray[np.bool_]:
+        raw = self.spline
+        arr = np.asarray(raw)
+        if arr.shape != (n,):
+            raise InvalidParameterError("spline", f"must have shape ({n},), got {arr.shape}")
+        for i, v in enumerate(arr.tolist()):
+            if not isinstance(v, bool | int) or v not in (0, 1):
+                raise InvalidParameterError(f"spline[{i}]", f"must be true or false, got {v!r}")
+        if self.times_s is not None and arr.astype(bool).any():
+            raise InvalidParameterError("spline", "a timed mission has no spline legs")
+        return arr.astype(bool)
 
     def _checked_times(self, wps: NDArray[np.float64]) -> NDArray[np.float64]:
         times = np.asarray(self.times_s, dtype=np.float64)

@@ -20,6 +20,9 @@
   WPNAV_SPEED_DN to LAND_ALT_LOW, then at LAND_SPEED (an approximation of the land
   controller's own profile).
 
+  Spline waypoints (``MissionSpec.spline``) are flown on ArduCopter's Hermite curve
+  (:mod:`engine.spline`), joined to the straight legs at the speed carried over.
+
 * ``"arducopter_legacy"``: ArduCopter 3.x-4.0 (:mod:`engine.nav_legacy`).
 * ``"px4"``: the PX4 multicopter mission trajectory (:mod:`engine.nav_px4`).
 
@@ -41,6 +44,7 @@ from engine.nav_legacy import plan_legacy
 from engine.nav_legs import SAMPLE_S, Leg, NavPlan, mission_legs, sampled_route, sources
 from engine.nav_legs import waypoint_times as _waypoint_times
 from engine.nav_px4 import plan_px4
+from engine.spline import spline_legs
 from engine.vehicle import VehicleParams
 
 __all__ = ["SAMPLE_S", "NavPlan", "flight_route", "plan_arducopter", "plan_legacy", "plan_px4"]
@@ -87,6 +91,7 @@ def plan_arducopter(mission: MissionSpec, vehicle: VehicleParams) -> NavPlan:
     """The ArduCopter S-curve reference of ``mission`` (module docstring)."""
     ap = vehicle.autopilot
     legs = mission_legs(mission, ap, vehicle.gravity_m_s2)
+    legs, paths = spline_legs(mission, legs, ap, vehicle.gravity_m_s2)
     accel_c = ap.wp_accel_c_m_s2 or 2.0 * ap.max_accel_m_s2
     starts = np.zeros(len(legs))
     passes = np.zeros(len(legs))  # time each leg's end point counts as passed
@@ -96,12 +101,12 @@ def plan_arducopter(mission: MissionSpec, vehicle: VehicleParams) -> NavPlan:
         if i + 1 == len(legs):
             passes[i] = end
             break
-        if leg.fast:
+        if leg.fast and i not in paths and i + 1 not in paths:
             tau = _blend_start(leg, legs[i + 1], earliest, mission.waypoint_radius_m, accel_c)
             starts[i + 1] = starts[i] + tau
             passes[i] = starts[i + 1] + 0.5 * (leg.profile.duration_s - tau)
             earliest = passes[i] - starts[i + 1]
-        else:
+        else:  # a stop, or a join to or from a spline (speed carried over, no blend)
             starts[i + 1] = end + leg.hold_s
             passes[i] = end
             earliest = 0.0
@@ -112,8 +117,11 @@ def plan_arducopter(mission: MissionSpec, vehicle: VehicleParams) -> NavPlan:
     active = np.zeros(times.size, dtype=np.int64)
     holds = np.zeros(times.size)
     for i, leg in enumerate(legs):
-        _, _, s = leg.profile.at(times - starts[i])
-        pos += np.outer(s, leg.unit)
+        if i in paths:
+            pos += paths[i].disp(times - starts[i])
+        else:
+            _, _, s = leg.profile.at(times - starts[i])
+            pos += np.outer(s, leg.unit)
         # Rows are labelled with the leg they fly until its end point is passed (the
         # corner's mid point), so per-leg reports cut at the waypoints.
         if i > 0:
