@@ -285,6 +285,8 @@ def spline_legs(mission: MissionSpec, legs: list[Leg], ap: AutopilotParams,
                 v_dest = min(nl.speed_limit, leg_profile(2.0 * nl.length_m, nl.speed_limit,
                                                          nl.accel_limit, ap.wp_jerk_m_s3,
                                                          snap).speed_m_s)  # fmt: skip
+                if nl.fast and i + 2 < n and flags[i + 2]:  # joined at one speed both ends
+                    v_dest = min(v_dest, o_max.get(i + 2, v_dest))
             path = spline_path(leg.start, ends[i], v0s[i], v1s[i], lims[i], v_in, v_dest)
             paths[i] = path
             out[i] = replace(leg, profile=replace(leg.profile, duration_s=path.duration_s))

@@ -4,7 +4,9 @@ What is simulated (ArduCopter semantics):
 
 * NAV_TAKEOFF: vertical climb above home to its altitude (its latitude/longitude are ignored,
   as ArduCopter does).
-* NAV_WAYPOINT (and NAV_SPLINE_WAYPOINT, flown as straight legs): fly there, hover ``param1`` s.
+* NAV_WAYPOINT: fly there, hover ``param1`` s.
+* NAV_SPLINE_WAYPOINT: the same, flagged in ``MissionSpec.spline``: the ArduCopter 4.x model
+  (``navigation="arducopter"``) flies it on a spline; the other models fly it straight (warned).
 * NAV_LOITER_TIME: fly there, hover ``param1`` s.
 * NAV_LOITER_TURNS: fly there, hover for the time the turns would take, ``turns * 2 pi r / v``
   at the speed in effect ``v`` on the radius ``param3``.
@@ -59,6 +61,7 @@ class _Route:
     speeds: list[float] = field(default_factory=list)
     holds: list[float] = field(default_factory=list)
     sources: list[int] = field(default_factory=list)
+    splines: list[bool] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     ignored: list[str] = field(default_factory=list)
 
@@ -67,6 +70,7 @@ class _Route:
         self.speeds.append(self.speed_m_s)
         self.holds.append(hold_s)
         self.sources.append(item.source_index)
+        self.splines.append(item.command == Cmd.NAV_SPLINE_WAYPOINT)
 
     def here(self) -> tuple[float, float, float]:
         return self.points[-1] if self.points else (0.0, 0.0, 0.0)
@@ -162,6 +166,7 @@ def _spec(route: _Route, return_to_start: bool, land: bool, name: str) -> Missio
             land=land,
             name=name,
             source_indices=np.array(route.sources, dtype=np.int64),
+            spline=np.array(route.splines, dtype=bool) if any(route.splines) else None,
         )
     except InvalidParameterError as err:
         raise MissionFileError(None, err.field, err.reason) from None
@@ -216,7 +221,11 @@ def _hold_s(route: _Route, item: MissionItem) -> float:
             f"{item.source}: NAV_LOITER_TIME simulated as a {item.hold_s:g} s hover at the point"
         )
     if item.command == Cmd.NAV_SPLINE_WAYPOINT:
-        route.warnings.append(f"{item.source}: spline waypoint flown as a straight leg")
+        route.warnings.append(
+            f"{item.source}: spline waypoint flown on a spline by the ArduCopter 4.x model "
+            "(navigation 'arducopter'); the 'lookahead', 'arducopter_legacy' and 'px4' models "
+            "fly it as a straight leg"
+        )
     return item.hold_s
 
 

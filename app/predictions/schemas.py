@@ -79,6 +79,12 @@ class NedMissionIn(_RouteOptions):
     source_indices: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] | None = Field(
         default=None, max_length=_MAX_WP,
         description="Item of the mission file each waypoint came from (set by file uploads).",
+    )
+    spline: list[bool] | None = Field(
+        default=None, max_length=_MAX_WP,
+        description="True where the leg ending at the waypoint is a spline "
+                    "(NAV_SPLINE_WAYPOINT; flown on a spline by the 'arducopter' navigation "
+                    "model, straight by the others).",
     )  # fmt: skip
 
 

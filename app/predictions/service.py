@@ -69,8 +69,9 @@ def _mission(m: Any) -> tuple[MissionSpec, WindSpec | None]:
         speeds = None if m.speeds_m_s is None else np.array(m.speeds_m_s, dtype=np.float64)
         hold = None if m.hold_s is None else np.array(m.hold_s, dtype=np.float64)
         src = None if m.source_indices is None else np.array(m.source_indices, dtype=np.int64)
+        spl = None if m.spline is None else np.array(m.spline, dtype=bool)
         return MissionSpec(np.array(m.waypoints_ned_m, dtype=np.float64), speeds_m_s=speeds,
-                           hold_s=hold, source_indices=src, **common), None  # fmt: skip
+                           hold_s=hold, source_indices=src, spline=spl, **common), None  # fmt: skip
     if isinstance(m, SurveyMissionIn):
         return MissionSpec(survey_waypoints(m), **common), None
     assert isinstance(m, GeodeticMissionIn)

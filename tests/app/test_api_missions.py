@@ -143,7 +143,8 @@ async def test_terrain_frame_needs_terrain_height(service):
     job = r.json()
     assert job["status"] == "succeeded", r.text
     assert job["result"]["summary"]["energy_j"] == expected_energy(path, terrain_amsl_m=584.0)
-    assert any("spline waypoint flown as a straight leg" in w for w in job["warnings"])
+    assert any("spline waypoint flown on a spline by the ArduCopter 4.x model" in w
+               and "fly it as a straight leg" in w for w in job["warnings"])  # fmt: skip
 
 
 BAD_WPL = "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.36\t149.16\t582\t1\n"
