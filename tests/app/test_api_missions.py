@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -280,3 +281,31 @@ async def test_invalid_survey_is_422_naming_the_field(service, mission, field):
     assert r.status_code == 422, r.text
     assert r.headers["content-type"] == PROBLEM
     assert r.json()["errors"][0]["field"] == field, r.json()
+
+
+SPLINE_SQUARE = [[0.0, 0.0, -10.0], [30.0, 0.0, -10.0], [30.0, 30.0, -10.0], [0.0, 30.0, -10.0]]
+
+
+async def test_ned_mission_spline_flags_fly_a_spline_under_arducopter(service):
+    params = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter"))
+    energies = []
+    for spline in (None, [False, True, True, False]):
+        mission = {"type": "ned", "waypoints_ned_m": SPLINE_SQUARE, "spline": spline}
+        body = {"mission": mission, "vehicle": {"params": params.to_dict()}, "options": FAST}
+        r = await service.client.post("/v1/predictions?wait=true", json=body)
+        assert r.status_code == 200, r.text
+        job = r.json()
+        assert job["status"] == "succeeded", job["error"]
+        assert job["request"]["mission"]["spline"] == spline
+        energies.append(job["result"]["summary"]["energy_j"])
+    spec = MissionSpec(np.array(SPLINE_SQUARE), spline=np.array([False, True, True, False]))
+    want = simulate(spec, params, WindSpec(), ENGINE_FAST).energy_j
+    assert energies[1] == want and energies[1] != energies[0]
+
+
+async def test_ned_mission_spline_of_the_wrong_length_is_422(service):
+    mission = {"type": "ned", "waypoints_ned_m": SPLINE_SQUARE, "spline": [True, False]}
+    r = await service.client.post("/v1/predictions", json={"mission": mission})
+    assert r.status_code == 422, r.text
+    assert r.headers["content-type"].startswith(PROBLEM)
+    assert [e["field"] for e in r.json()["errors"]] == ["body.mission.spline"]

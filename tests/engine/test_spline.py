@@ -121,7 +121,7 @@ def test_hermite_scaling_and_stop_ends() -> None:
     assert np.allclose(c[1], [0, 4.0, 0])  # |V0| + |V1| scaled to 4 |P1 - P0|
     m = _mission([[0, 0, -20], [30, 10, -20]], [False, True])
     _, paths = _paths(m)
-    assert paths[0].speed[0] == 0.0 and paths[0].end_speed < 0.5  # from rest, to a stop (last 400 Hz step)
+    assert paths[0].speed[0] == 0.0 and paths[0].end_speed < 0.5  # rest to a stop (last step)
 
 
 def test_spline_flag_codec_and_bad_input() -> None:
