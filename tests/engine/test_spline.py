@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.missions import convert_plan, read_plan
+from app.missions import convert_plan, read_mission_text, read_plan
 from engine.errors import InvalidParameterError
 from engine.mission import MissionSpec
 from engine.nav_legs import mission_legs
@@ -157,3 +157,26 @@ def test_real_plan_file_with_a_spline_waypoint() -> None:
     miss = np.linalg.norm(spl.route[:, :3] - wp, axis=1).min()
     assert miss < 8.0 * 0.1  # passes through it (within one sample at cruise speed)
     assert math.isfinite(spl.duration_s) and spl.duration_s > 0.0
+
+
+WPL = """QGC WPL 110
+0\t1\t0\t16\t0\t0\t0\t0\t-35.3632620\t149.1652370\t584.0\t1
+1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t20\t1
+2\t0\t3\t16\t0\t0\t0\t0\t-35.3628\t149.1652370\t20\t1
+3\t0\t3\t82\t0\t0\t0\t0\t-35.3628\t149.1658\t20\t1
+4\t0\t3\t82\t0\t0\t0\t0\t-35.3632620\t149.1658\t20\t1
+5\t0\t3\t16\t0\t0\t0\t0\t-35.3632620\t149.1652370\t20\t1
+6\t0\t3\t21\t0\t0\t0\t0\t0\t0\t0\t1
+"""
+
+
+def test_wpl_spline_items_set_the_flag_and_fly_longer() -> None:
+    conv = convert_plan(read_mission_text(WPL))
+    spec = conv.spec
+    assert spec.spline is not None
+    assert spec.spline.tolist() == [False, False, True, True, False]
+    assert spec.source_indices is not None and spec.source_indices[spec.spline].tolist() == [3, 4]
+    assert sum("flown on a spline" in w for w in conv.warnings) == 2
+    spl = plan_arducopter(spec, VEH)
+    flat = plan_arducopter(replace(spec, spline=None), VEH)
+    assert _length(spl.route) > _length(flat.route) and spl.duration_s > flat.duration_s
