@@ -39,9 +39,29 @@ from app.missions.mission_plan import (
 )
 from engine import InvalidParameterError, MissionSpec
 
-__all__ = ["ConvertedMission", "convert_plan", "plan_from_waypoints_ned", "to_mission_spec"]
+__all__ = ["ConvertedMission", "convert_plan", "plan_from_waypoints_ned", "spline_warnings",
+           "to_mission_spec"]
 
 DEFAULT_SPEED_M_S = 5.0
+
+#: The warning of a NAV_SPLINE_WAYPOINT (after its source), before the vehicle is known;
+#: :func:`spline_warnings` makes it the vehicle's.
+SPLINE_NOTE = (": spline waypoint flown on a spline by the ArduCopter 4.x model (navigation "
+               "'arducopter'); the 'lookahead', 'arducopter_legacy' and 'px4' models fly it as "
+               "a straight leg")  # fmt: skip
+
+
+def spline_warnings(warnings: list[str], navigation: str) -> list[str]:
+    """``warnings`` for a vehicle with that navigation model: the spline notes dropped under
+    ``"arducopter"`` (it flies them), else each saying the model flies it straight."""
+    out = []
+    for w in warnings:
+        if not w.endswith(SPLINE_NOTE):
+            out.append(w)
+        elif navigation != "arducopter":
+            out.append(f"{w[: -len(SPLINE_NOTE)]}: spline waypoint flown as a straight leg by "
+                       f"the '{navigation}' navigation model (only 'arducopter' flies splines)")
+    return out
 
 
 @dataclass(frozen=True)
@@ -221,11 +241,7 @@ def _hold_s(route: _Route, item: MissionItem) -> float:
             f"{item.source}: NAV_LOITER_TIME simulated as a {item.hold_s:g} s hover at the point"
         )
     if item.command == Cmd.NAV_SPLINE_WAYPOINT:
-        route.warnings.append(
-            f"{item.source}: spline waypoint flown on a spline by the ArduCopter 4.x model "
-            "(navigation 'arducopter'); the 'lookahead', 'arducopter_legacy' and 'px4' models "
-            "fly it as a straight leg"
-        )
+        route.warnings.append(f"{item.source}{SPLINE_NOTE}")
     return item.hold_s
 
 

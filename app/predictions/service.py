@@ -19,6 +19,7 @@ from app.jobs.models import Job
 from app.jobs.payload import Prepared, inputs_payload
 from app.jobs.registry import JobKind
 from app.jobs.schemas import JobStatus
+from app.missions.convert import spline_warnings
 from app.predictions.schemas import (
     GeodeticMissionIn,
     NedMissionIn,
@@ -204,6 +205,9 @@ def submit(*, session: Session, settings: Settings, body: PredictionCreate,
     dispatcher. ``source`` (an uploaded file's name, format and warnings) is stored with the
     request, under ``"file"``."""
     prepared = prepare(session=session, settings=settings, body=body)
+    if source is not None and source.get("warnings"):  # a spline's warning names the model
+        nav = prepared.payload["vehicle"]["autopilot"]["navigation"]
+        source = {**source, "warnings": spline_warnings(source["warnings"], nav)}
     if body.monte_carlo is not None:
         kind = JobKind.MONTE_CARLO
     queued = session.scalar(select(func.count()).select_from(Job)

@@ -144,8 +144,19 @@ async def test_terrain_frame_needs_terrain_height(service):
     job = r.json()
     assert job["status"] == "succeeded", r.text
     assert job["result"]["summary"]["energy_j"] == expected_energy(path, terrain_amsl_m=584.0)
-    assert any("spline waypoint flown on a spline by the ArduCopter 4.x model" in w
-               and "fly it as a straight leg" in w for w in job["warnings"])  # fmt: skip
+    assert "mission.items[8]: spline waypoint flown as a straight leg by the 'lookahead' " \
+        "navigation model (only 'arducopter' flies splines)" in job["warnings"]
+    # Under the ArduCopter 4.x model the spline is flown: no warning about it.
+    params = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter"))
+    r = await upload(service, path, options={"terrain_amsl_m": 584.0},
+                     request={"options": FAST, "vehicle": {"params": params.to_dict()}})
+    job = r.json()
+    assert job["status"] == "succeeded", r.text
+    assert not any("spline" in w for w in job["warnings"]), job["warnings"]
+    conv = convert_plan(read_mission_file(path), name=path.stem, terrain_amsl_m=584.0)
+    spline = simulate(conv.spec, params, WindSpec(), ENGINE_FAST).energy_j
+    straight = simulate(replace(conv.spec, spline=None), params, WindSpec(), ENGINE_FAST).energy_j
+    assert job["result"]["summary"]["energy_j"] == spline != straight
 
 
 BAD_WPL = "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.36\t149.16\t582\t1\n"
