@@ -45,6 +45,10 @@ __all__ = ["SPLINE_DT_S", "SplinePath", "hermite", "spline_flags", "spline_legs"
 
 #: Integration step (s): ArduCopter advances the spline target at 400 Hz.
 SPLINE_DT_S = 0.0025
+#: Steps of a leg at WPNAV_SPEED along 1.5 x its chord (an estimate of its arc) above which
+#: the step grows (to at most 50 ms): a long spline is planned in a bounded time (at about
+#: 30 us a step in Python) rather than at 400 Hz for many minutes of flight.
+MAX_STEPS = 20_000
 SPLINE_FACTOR = 4.0
 LATERAL_ACCEL_SCALER = 0.5
 TANGENTIAL_ACCEL_SCALER = 0.5
@@ -145,6 +149,13 @@ def _state(c: list[list[float]], u: float, dist_delta: float, lim: Limits, dest:
     return dt, speed_max, accel_max, p
 
 
+def spline_step_s(chord_m: float, speed_m_s: float) -> float:
+    """The integration step of a spline leg: 400 Hz unless it would take over
+    :data:`MAX_STEPS` steps (a leg over 50 s long)."""
+    est = 1.5 * chord_m / max(speed_m_s, 0.1) / MAX_STEPS
+    return min(0.05, max(SPLINE_DT_S, est))
+
+
 def origin_speed_max(coef: NDArray[np.float64], lim: Limits) -> float:
     """The speed limit at the spline's origin (``_origin_speed_max``)."""
     c = coef.tolist()
@@ -158,24 +169,21 @@ def spline_path(p0: NDArray[np.float64], p1: NDArray[np.float64], v0: NDArray[np
     at the destination is limited to ``dest_speed_max`` (0 at a stop)."""
     c = hermite(p0, p1, v0, v1).tolist()
     dest = [float(x) for x in p1]
+    dt = spline_step_s(float(np.linalg.norm(p1 - p0)), lim.speed_xy)
     times, pos, speeds = [0.0], [list(p0)], [start_speed]
     u, speed, t = 0.0, start_speed, 0.0
-    for _ in range(10_000_000):  # bounded; a leg ends well before (speed > 0 after a step)
-        dt_u, speed_max, accel_max, _ = _state(c, u, speed * SPLINE_DT_S, lim, dest,
-                                               dest_speed_max)  # fmt: skip
-        speed = min(max(speed_max, speed - accel_max * SPLINE_DT_S),
-                    speed + accel_max * SPLINE_DT_S)  # fmt: skip
+    for _ in range(50 * MAX_STEPS):  # bounded; a leg ends well before (speed > 0 after a step)
+        dt_u, speed_max, accel_max, _ = _state(c, u, speed * dt, lim, dest, dest_speed_max)
+        speed = min(max(speed_max, speed - accel_max * dt), speed + accel_max * dt)
         u += dt_u
-        t += SPLINE_DT_S
+        t += dt
+        times.append(t)
+        speeds.append(speed)
         if u >= 1.0:
-            times.append(t)
-            pos.append(dest)
-            speeds.append(speed)
             break
         uu = u * u
-        times.append(t)
         pos.append([c[0][k] + c[1][k] * u + c[2][k] * uu + c[3][k] * uu * u for k in range(3)])
-        speeds.append(speed)
+    pos.append(dest)
     return SplinePath(np.array(times), np.array(pos), np.array(speeds), v1.copy(), speed)
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import engine.spline as sp
 from app.missions import convert_plan, read_mission_text, read_plan
 from engine.errors import InvalidParameterError
 from engine.mission import MissionSpec
@@ -180,3 +181,16 @@ def test_wpl_spline_items_set_the_flag_and_fly_longer() -> None:
     spl = plan_arducopter(spec, VEH)
     flat = plan_arducopter(replace(spec, spline=None), VEH)
     assert _length(spl.route) > _length(flat.route) and spl.duration_s > flat.duration_s
+
+
+def test_long_spline_coarser_step_flies_the_same(monkeypatch: pytest.MonkeyPatch) -> None:
+    pts = [[0, 0, -30], [3000, 0, -30], [3000, 3000, -30], [6000, 3500, -30]]
+    m = _mission(pts, [False, False, True, False])
+    assert sp.spline_step_s(4242.0, 8.0) > 5.0 * sp.SPLINE_DT_S
+    coarse = _paths(m)[1][1]
+    monkeypatch.setattr(sp, "MAX_STEPS", 10**9)  # every leg at 400 Hz
+    fine = _paths(m)[1][1]
+    assert fine.times[1] == sp.SPLINE_DT_S and coarse.times[1] > fine.times[1]
+    assert abs(coarse.duration_s - fine.duration_s) < 1e-3 * fine.duration_s
+    grid = np.linspace(0.0, fine.duration_s, 200)
+    assert np.max(np.linalg.norm(coarse.disp(grid) - fine.disp(grid), axis=1)) < 1.0
