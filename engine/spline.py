@@ -14,8 +14,9 @@ Written from ArduPilot's ``libraries/AP_Math/SplineCurve.cpp`` and
   waypoint next); before a spline, ``next destination - this origin``; before a straight
   leg, that leg's vector.
 * Speed along the curve (``SplineCurve::calc_dt_speed_max``, 400 Hz as
-  ``advance_target_along_track``): WPNAV_SPEED (or the leg's DO_CHANGE_SPEED) and
-  WPNAV_SPEED_UP/DN resolved along the tangent; the lateral acceleration ``v^2 / R`` held to
+  ``advance_target_along_track``; a leg over :data:`MAX_STEPS` steps takes a coarser step):
+  WPNAV_SPEED (or the leg's DO_CHANGE_SPEED) and WPNAV_SPEED_UP/DN resolved along the
+  tangent; the lateral acceleration ``v^2 / R`` held to
   LATERAL_ACCEL_SCALER = 0.5 of WPNAV_ACCEL/ACCEL_Z resolved along the normal, i.e.
   ``v <= sqrt(0.5 WPNAV_ACCEL R)`` on a level curve; a speed from which it can slow to the
   destination's speed at TANGENTIAL_ACCEL_SCALER = 0.5 of the acceleration limit; and the speed
