@@ -19,6 +19,7 @@ from app.jobs.models import Job
 from app.jobs.payload import Prepared, inputs_payload
 from app.jobs.registry import JobKind
 from app.jobs.schemas import JobStatus
+from app.missions.convert import spline_warnings
 from app.predictions.schemas import (
     GeodeticMissionIn,
     NedMissionIn,
@@ -69,8 +70,9 @@ def _mission(m: Any) -> tuple[MissionSpec, WindSpec | None]:
         speeds = None if m.speeds_m_s is None else np.array(m.speeds_m_s, dtype=np.float64)
         hold = None if m.hold_s is None else np.array(m.hold_s, dtype=np.float64)
         src = None if m.source_indices is None else np.array(m.source_indices, dtype=np.int64)
+        spl = None if m.spline is None else np.array(m.spline, dtype=bool)
         return MissionSpec(np.array(m.waypoints_ned_m, dtype=np.float64), speeds_m_s=speeds,
-                           hold_s=hold, source_indices=src, **common), None  # fmt: skip
+                           hold_s=hold, source_indices=src, spline=spl, **common), None  # fmt: skip
     if isinstance(m, SurveyMissionIn):
         return MissionSpec(survey_waypoints(m), **common), None
     assert isinstance(m, GeodeticMissionIn)
@@ -203,6 +205,9 @@ def submit(*, session: Session, settings: Settings, body: PredictionCreate,
     dispatcher. ``source`` (an uploaded file's name, format and warnings) is stored with the
     request, under ``"file"``."""
     prepared = prepare(session=session, settings=settings, body=body)
+    if source is not None and source.get("warnings"):  # a spline's warning names the model
+        nav = prepared.payload["vehicle"]["autopilot"]["navigation"]
+        source = {**source, "warnings": spline_warnings(source["warnings"], nav)}
     if body.monte_carlo is not None:
         kind = JobKind.MONTE_CARLO
     queued = session.scalar(select(func.count()).select_from(Job)
