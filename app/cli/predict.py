@@ -161,7 +161,16 @@ def _run_local(args: argparse.Namespace) -> dict[str, Any]:
         "flown": flown_of(prepared.payload)}  # fmt: skip
     return {"job_id": None, "status": "succeeded", "run_time_s": run_time_s,
             "summary": summary, "manoeuvres": worker.manoeuvres_of(result),
-            "warnings": mission_file.warnings if mission_file is not None else []}  # fmt: skip
+            "warnings": _warnings(mission_file, prepared.payload)}  # fmt: skip
+
+
+def _warnings(mission_file: MissionFile | None, payload: dict[str, Any]) -> list[str]:
+    """The mission file's warnings for the vehicle flown (a spline's names its model)."""
+    from app.missions.convert import spline_warnings
+
+    if mission_file is None:
+        return []
+    return spline_warnings(mission_file.warnings, payload["vehicle"]["autopilot"]["navigation"])
 
 
 def _run(args: argparse.Namespace) -> dict[str, Any]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -82,3 +83,20 @@ def test_parse_home():
     assert parse_home("-35.3,149.1")["alt_m"] == 0.0
     with pytest.raises(Exception, match="LAT,LON"):
         parse_home("47.39")
+
+
+def test_predict_spline_warning_names_the_vehicles_navigation_model(tmp_path, capsys):
+    # The plan's item 8 is a NAV_SPLINE_WAYPOINT: straight under the default follower (said so,
+    # naming it), flown as a spline by the ArduCopter 4.x model (no warning about it).
+    path = DATA / "qgc_ArduPilotSITL-ArduCopter.plan"
+    args = ["predict", str(path), "--terrain-amsl", "584", "--fast", "--format", "json"]
+    assert main(args) == 0
+    warnings = json.loads(capsys.readouterr().out)["warnings"]
+    assert "mission.items[8]: spline waypoint flown as a straight leg by the 'lookahead' " \
+        "navigation model (only 'arducopter' flies splines)" in warnings
+    vehicle = tmp_path / "arducopter.json"
+    params = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter"))
+    vehicle.write_text(json.dumps(params.to_dict()))
+    assert main([*args, "--vehicle", str(vehicle)]) == 0
+    warnings = json.loads(capsys.readouterr().out)["warnings"]
+    assert not any("spline" in w for w in warnings), warnings
