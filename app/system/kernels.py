@@ -42,10 +42,11 @@ __all__ = ["DEFAULT_COMPILE_S", "MARKER", "CacheState", "inspect_cache", "marker
 MARKER = "mission-energy-warm"
 
 #: How long the first compile takes when no full compile was measured on this machine yet (s).
-#: An estimate: the parallel warm-up (``app.system.warmup``) into an empty cache took 81.7 s on
-#: the 2-core CI machine at load average 2.5-3.5 (``tests/app/test_cold_start.py``, 2026-12-17
-#: 15:41 UTC); two ``block`` compiles side by side took 23-24 s at load ~2; 60 s lies between.
-DEFAULT_COMPILE_S = 60.0
+#: An estimate from the parallel warm-up (``app.system.warmup``) into an empty cache on the
+#: 2-core CI machine, 2026-12-17: 27.0 s idle (load 0.6, a fresh clone's first ``serve``, its
+#: log), 28-37 s at load 1-2 (docs/benchmarks.md), 81.7 s at load 2.5-3.5
+#: (``tests/app/test_cold_start.py``); 40 s for a machine about as busy as this one usually is.
+DEFAULT_COMPILE_S = 40.0
 
 _ENGINE_DIR = Path(engine.__file__).resolve().parent
 _ENGINE_KEY = hashlib.sha256(str(_ENGINE_DIR).encode()).hexdigest()[:12]

@@ -58,7 +58,7 @@ def ready(request: Request, session: SessionDep) -> HealthPublic:
     """The database answers, the dispatcher runs and the workers are warm (readiness).
 
     503 while not: ``state`` ``warming_up`` with ``phase`` and a detail such as ``workers
-    warming up: compiling kernels in 2 processes (first start; about 60 s)``, or
+    warming up: compiling kernels in 2 processes (first start; about 40 s)``, or
     ``unavailable``.
     """
     session.execute(text("SELECT 1"))
