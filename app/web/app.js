@@ -2,8 +2,8 @@
 // summary and plot the time series. Errors are RFC 9457 problem+json; those naming a field
 // are shown next to it.
 
-import { $, cancelJob, clearErrors, load, option, placeFieldErrors, queuedNote, showProblem,
-  showRequestProblem, value, watchReadiness }
+import { $, cancelJob, clearErrors, load, option, placeFieldErrors, queuedNote, showJobState,
+  showProblem, showRequestProblem, value, watchReadiness }
   from "./common.js";
 import { showVerdict, trackMarkers } from "./gonogo.js";
 import { linePlot } from "./plot.js";
@@ -178,25 +178,13 @@ async function poll() {
 
 function showJob(job) {
   if (current) current.job = job;
-  $("job-status").textContent = job.status;
-  $("job-status").dataset.status = job.status;
-  const pct = job.progress_pct;
-  $("job-progress").value = pct === null ? 0 : pct;
   const sim = job.simulated_time_s;
-  $("job-detail").textContent = job.status === "running" && pct !== null
-    ? `${pct.toFixed(1)} %${sim !== null ? `, ${sim.toFixed(0)} s of flight simulated` : ""}`
-    : queuedNote(job.status);
-  if (job.status === "queued" || job.status === "running") {
+  if (showJobState(job, sim !== null ? `, ${sim.toFixed(0)} s of flight simulated` : "")) {
     current.timer = setTimeout(poll, POLL_MS);
     return;
   }
   stopPolling();
-  if (job.status === "succeeded") {
-    $("job-progress").value = 100;
-    showResult(job);
-  } else if (job.status === "failed" && job.error) {
-    showProblem($("job-error"), job.error);
-  }
+  if (job.status === "succeeded") showResult(job);
 }
 
 async function cancel() {

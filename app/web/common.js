@@ -206,3 +206,19 @@ export function queuedNote(status) {
   if (status !== "queued" || readiness.ready) return "";
   return `workers warming up${readiness.detail ? `: ${readiness.detail}` : ""}`;
 }
+
+/** Show `job`'s state in the page's #job-status, #job-progress and #job-detail (`more`: text
+ * after the running percentage); true while it is queued or running. When it has ended the
+ * bar is full if it succeeded, and a failure's problem shows in #job-error. */
+export function showJobState(job, more = "") {
+  $("job-status").textContent = job.status;
+  $("job-status").dataset.status = job.status;
+  const pct = job.progress_pct;
+  $("job-progress").value = pct === null ? 0 : pct;
+  $("job-detail").textContent = job.status === "running" && pct !== null
+    ? `${pct.toFixed(1)} %${more}` : queuedNote(job.status);
+  if (job.status === "queued" || job.status === "running") return true;
+  if (job.status === "succeeded") $("job-progress").value = 100;
+  else if (job.status === "failed" && job.error) showProblem($("job-error"), job.error);
+  return false;
+}

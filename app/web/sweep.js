@@ -1,8 +1,8 @@
 // The what-if sweep page (issue 11): submit POST /v1/sweeps, poll the job, then plot energy
 // and landing SOC against the swept value (with the reserve line) and list the rows.
 
-import { $, cancelJob, clearErrors, load, option, queuedNote, showProblem, showRequestProblem, value,
-  watchReadiness }
+import { $, cancelJob, clearErrors, load, option, queuedNote, showJobState, showProblem,
+  showRequestProblem, value, watchReadiness }
   from "./common.js";
 import { linePlot } from "./plot.js";
 
@@ -108,24 +108,13 @@ async function poll() {
 
 function showJob(job) {
   current.job = job;
-  $("job-status").textContent = job.status;
-  $("job-status").dataset.status = job.status;
-  const pct = job.progress_pct;
-  $("job-progress").value = pct === null ? 0 : pct;
-  $("job-detail").textContent = job.status === "running" && pct !== null
-    ? `${pct.toFixed(1)} %` : queuedNote(job.status);
-  if (job.status === "queued" || job.status === "running") {
+  if (showJobState(job)) {
     current.timer = setTimeout(poll, POLL_MS);
     return;
   }
   const { id } = current;
   stop();
-  if (job.status === "succeeded") {
-    $("job-progress").value = 100;
-    showSweep(id);
-  } else if (job.status === "failed" && job.error) {
-    showProblem($("job-error"), job.error);
-  }
+  if (job.status === "succeeded") showSweep(id);
 }
 
 async function cancel() {
