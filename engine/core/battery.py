@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 from engine._jit import njit
-from engine.core.fastmath import exp_neg
+from engine.core.fastmath import exp_neg, fma
 
 #: Charge margin (A h) below which the pack counts as exhausted (guards Q - it -> 0).
 EXHAUSTED_MARGIN_AH = 1e-6
@@ -31,7 +31,7 @@ def open_circuit_voltage(it_ah: float, ifilt_a: float, e0_v: float, k_v_ah: floa
                          a_v: float, b_per_ah: float) -> float:  # fmt: skip
     """V0 of the module docstring (V): the terminal voltage extrapolated to zero current."""
     kq = k_v_ah * q_ah / (q_ah - it_ah)
-    return e0_v - kq * (ifilt_a + it_ah) + a_v * exp_neg(-b_per_ah * it_ah)
+    return fma(a_v, exp_neg(-b_per_ah * it_ah), fma(-kq, ifilt_a + it_ah, e0_v))
 
 
 @njit
@@ -48,7 +48,7 @@ def solve_current(power_w: float, v0_v: float, r_ohm: float) -> tuple[float, flo
 
     Branch-free (selects), so that it vectorises inside :func:`engine.core.dynamics.derivatives`.
     """
-    disc = v0_v * v0_v - 4.0 * r_ohm * power_w
+    disc = fma(v0_v, v0_v, -4.0 * r_ohm * power_w)
     # 2P / (V0 + sqrt(disc)) is the small root without cancellation for small R P.
     small_root = 2.0 * power_w / (v0_v + math.sqrt(max(disc, 0.0)))
     if disc < 0.0:

@@ -19,7 +19,7 @@ import numpy as np
 from engine._jit import njit
 from engine.core import layout as L
 from engine.core.battery import EXHAUSTED_MARGIN_AH, open_circuit_voltage, solve_current
-from engine.core.fastmath import sincos
+from engine.core.fastmath import fma, sincos
 from engine.core.rotor import forward_flight_corrections, motor_efficiency
 
 
@@ -56,18 +56,21 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
         spsi, cpsi = sincos(s[L.S_PSI * W + c])
 
         # Body-to-NED rotation T_V (Eq. 3), row-major.
-        r11, r12 = cth * cpsi, sphi * sth * cpsi - cphi * spsi
-        r13 = cphi * sth * cpsi + sphi * spsi
-        r21, r22 = cth * spsi, sphi * sth * spsi + cphi * cpsi
-        r23 = cphi * sth * spsi - sphi * cpsi
+        # Sums of products as fma (engine.core.fastmath): one rounding, the same in both paths.
+        ss, cs = sphi * sth, cphi * sth
+        r11, r12 = cth * cpsi, fma(ss, cpsi, -(cphi * spsi))
+        r13 = fma(cs, cpsi, sphi * spsi)
+        r21, r22 = cth * spsi, fma(ss, spsi, cphi * cpsi)
+        r23 = fma(cs, spsi, -(sphi * cpsi))
         r31, r32, r33 = -sth, sphi * cth, cphi * cth
 
         # Airspeed in body axes: wind rotated with T_V^T (Eq. 32), then Eq. 12.
         wn, we, wd = cmd[(4 + 0) * W + c], cmd[(4 + 1) * W + c], cmd[(4 + 2) * W + c]
-        ua = u - (r11 * wn + r21 * we + r31 * wd)
-        va = v - (r12 * wn + r22 * we + r32 * wd)
-        wa = w - (r13 * wn + r23 * we + r33 * wd)
-        vtot = math.sqrt(ua * ua + va * va + wa * wa)
+        ua = u - fma(r11, wn, fma(r21, we, r31 * wd))
+        va = v - fma(r12, wn, fma(r22, we, r32 * wd))
+        wa = w - fma(r13, wn, fma(r23, we, r33 * wd))
+        vh2 = fma(ua, ua, va * va)
+        vtot = math.sqrt(fma(wa, wa, vh2))
         rho = vp[L.V_RHO * W + c]
 
         # Fuselage (Eq. 10-11): [cos a cos b, sin b, sin a cos b] is the airspeed unit vector, so
@@ -86,7 +89,7 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
         dthrust, dtorque, rdrag = forward_flight_corrections(vtot, vp[L.V_CORR_VMAX * W + c])
         corr = 1.0 if vp[L.V_CORR_ON * W + c] != 0.0 else 0.0
         dthrust, dtorque, rdrag = corr * dthrust, corr * dtorque, corr * rdrag
-        vh = math.sqrt(ua * ua + va * va)
+        vh = math.sqrt(vh2)
         # Per-rotor drag, opposing the horizontal airspeed (none below 1e-9 m/s).
         drag_per_vh = -rdrag / vh if vh > 1e-9 else 0.0
         fxr, fyr = drag_per_vh * ua, drag_per_vh * va
@@ -94,46 +97,47 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
 
         mass = vp[L.V_MASS * W + c]
         mg = mass * vp[L.V_G * W + c]
-        fx = -mg * sth - drag_k * ua + 4.0 * fxr
-        fy = mg * sphi * cth - drag_k * va + 4.0 * fyr
-        fz = mg * cphi * cth - drag_k * wa + fzr_sum
+        fx = fma(-mg, sth, fma(-drag_k, ua, 4.0 * fxr))
+        fy = fma(mg, r32, fma(-drag_k, va, 4.0 * fyr))
+        fz = fma(mg, r33, fma(-drag_k, wa, fzr_sum))
 
         a, zr = vp[L.V_ARM * W + c], vp[L.V_ZR * W + c]
         # sum r_i x F_i (Eq. 17); dT and the drag are equal on all rotors, so only their z_r
         # lever arm is left; rotor torques with the spin signs (-1)^i [0, 0, -M_i + dM].
-        mx = -a * (t1 + t2 - t3 - t4) - 4.0 * zr * fyr + qbar_sd * vp[L.V_CL_FUS * W + c]
-        my = a * (t1 - t2 - t3 + t4) + 4.0 * zr * fxr + qbar_sd * vp[L.V_CM_FUS * W + c]
-        mz = (m1 - m2 + m3 - m4) + qbar_sd * vp[L.V_CN_FUS * W + c]
+        zr4 = 4.0 * zr
+        mx = fma(qbar_sd, vp[L.V_CL_FUS * W + c], fma(-a, t1 + t2 - t3 - t4, -zr4 * fyr))
+        my = fma(qbar_sd, vp[L.V_CM_FUS * W + c], fma(a, t1 - t2 - t3 + t4, zr4 * fxr))
+        mz = fma(qbar_sd, vp[L.V_CN_FUS * W + c], m1 - m2 + m3 - m4)
 
         # Translational dynamics in body axes: m (v' + w x v) = F (Eq. 5-6).
         inv_m = vp[L.V_INV_MASS * W + c]
-        out[L.S_U * W + c] = fx * inv_m + r * v - q * w
-        out[L.S_V * W + c] = fy * inv_m + p * w - r * u
-        out[L.S_W * W + c] = fz * inv_m + q * u - p * v
+        out[L.S_U * W + c] = fma(fx, inv_m, fma(r, v, -(q * w)))
+        out[L.S_V * W + c] = fma(fy, inv_m, fma(p, w, -(r * u)))
+        out[L.S_W * W + c] = fma(fz, inv_m, fma(q, u, -(p * v)))
 
         # Rotational: J w' = M - w x (J w), J the full inertia tensor (products allowed).
         jxx, jyy, jzz = vp[L.V_IXX * W + c], vp[L.V_IYY * W + c], vp[L.V_IZZ * W + c]
         jxy, jxz, jyz = vp[L.V_IXY * W + c], vp[L.V_IXZ * W + c], vp[L.V_IYZ * W + c]
-        hx = jxx * p - jxy * q - jxz * r
-        hy = -jxy * p + jyy * q - jyz * r
-        hz = -jxz * p - jyz * q + jzz * r
-        ex = mx - (q * hz - r * hy)
-        ey = my - (r * hx - p * hz)
-        ez = mz - (p * hy - q * hx)
+        hx = fma(jxx, p, -fma(jxy, q, jxz * r))
+        hy = fma(jyy, q, -fma(jxy, p, jyz * r))
+        hz = fma(jzz, r, -fma(jxz, p, jyz * q))
+        ex = mx - fma(q, hz, -(r * hy))
+        ey = my - fma(r, hx, -(p * hz))
+        ez = mz - fma(p, hy, -(q * hx))
         j = L.V_JINV * W + c  # J^-1, row-major
-        out[L.S_P * W + c] = vp[j] * ex + vp[j + W] * ey + vp[j + 2 * W] * ez
-        out[L.S_Q * W + c] = vp[j + 3 * W] * ex + vp[j + 4 * W] * ey + vp[j + 5 * W] * ez
-        out[L.S_R * W + c] = vp[j + 6 * W] * ex + vp[j + 7 * W] * ey + vp[j + 8 * W] * ez
+        out[L.S_P * W + c] = fma(vp[j], ex, fma(vp[j + W], ey, vp[j + 2 * W] * ez))
+        out[L.S_Q * W + c] = fma(vp[j + 3 * W], ex, fma(vp[j + 4 * W], ey, vp[j + 5 * W] * ez))
+        out[L.S_R * W + c] = fma(vp[j + 6 * W], ex, fma(vp[j + 7 * W], ey, vp[j + 8 * W] * ez))
 
         # Kinematics (Eq. 1-4); cos(theta) guarded against the pitch singularity.
-        out[L.S_X * W + c] = r11 * u + r12 * v + r13 * w
-        out[L.S_Y * W + c] = r21 * u + r22 * v + r23 * w
-        out[L.S_Z * W + c] = r31 * u + r32 * v + r33 * w
+        out[L.S_X * W + c] = fma(r11, u, fma(r12, v, r13 * w))
+        out[L.S_Y * W + c] = fma(r21, u, fma(r22, v, r23 * w))
+        out[L.S_Z * W + c] = fma(r31, u, fma(r32, v, r33 * w))
         cth_safe = cth if abs(cth) > 1e-6 else (1e-6 if cth >= 0.0 else -1e-6)
         inv_cth = 1.0 / cth_safe
-        qs_rc = q * sphi + r * cphi
-        out[L.S_PHI * W + c] = p + qs_rc * sth * inv_cth
-        out[L.S_THETA * W + c] = q * cphi - r * sphi
+        qs_rc = fma(q, sphi, r * cphi)
+        out[L.S_PHI * W + c] = fma(qs_rc * sth, inv_cth, p)
+        out[L.S_THETA * W + c] = fma(q, cphi, -(r * sphi))
         out[L.S_PSI * W + c] = qs_rc * inv_cth
 
         # Motor lag (Eq. 34) and shaft power (Eq. 55-57).
@@ -149,14 +153,14 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
             om = s[(L.S_OMEGA + i) * W + c]
             om_dot = (cmd[i * W + c] - om) * inv_te
             out[(L.S_OMEGA + i) * W + c] = om_dot
-            tau = izp * om_dot + (cm * om * om - dtorque) + dv * om
+            tau = fma(izp, om_dot, fma(dv, om, fma(cm * om, om, -dtorque)))
             out[(L.NX + L.A_I1 + i) * W + c] = tau * inv_kt
             pw = tau * om / motor_efficiency(om, a0, a1, a2, a3, a4, a5, floor)
             pprop += pw if (pw >= 0.0 or regen) else 0.0
         power = pprop + vp[L.V_P_AVIONICS * W + c]
 
         # Battery (Eq. 61-62): current and voltage solved together.
-        it_ah = vp[L.V_IT0_AH * W + c] + s[L.S_CHARGE * W + c] * (1.0 / 3600.0)
+        it_ah = fma(s[L.S_CHARGE * W + c], 1.0 / 3600.0, vp[L.V_IT0_AH * W + c])
         q_ah = vp[L.V_QAH * W + c]
         exhausted = it_ah > q_ah - EXHAUSTED_MARGIN_AH
         it_ah = q_ah - EXHAUSTED_MARGIN_AH if exhausted else it_ah
@@ -176,6 +180,6 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
         out[(L.NX + L.A_AIRSPEED) * W + c] = vtot
         out[(L.NX + L.A_THRUST) * W + c] = -fzr_sum
         out[(L.NX + L.A_PPROP) * W + c] = pprop
-        out[(L.NX + L.A_UBAT) * W + c] = v0 - r_bat * current
+        out[(L.NX + L.A_UBAT) * W + c] = fma(-r_bat, current, v0)
         out[(L.NX + L.A_IBAT) * W + c] = current
         out[(L.NX + L.A_BATT_FAIL) * W + c] = 1.0 if exhausted else pfail

@@ -9,13 +9,66 @@ sin and cos: Cody-Waite reduction by pi/2 (two-part constant), then the fdlibm k
 chosen with selects. Accurate to a few ulp for |x| < 1e5 (the angles here are radians of
 attitude and heading). exp: for arguments in [-64, 0] only (the battery's exponential zone),
 Taylor series of x/256 to degree 12, then eight squarings (relative error about 1e-14).
+
+fma(a, b, c): ``a * b + c`` rounded once, as ``llvm.fma.f64``, where the CPU numba compiles for
+has FMA (:data:`HAS_FMA`). Unlike LLVM's ``contract`` flag, which fuses multiply-adds where its
+passes see fit and so differently in vectorised and scalar code, an explicit fma is the same
+operation in both: the loop vectoriser widens it to ``llvm.fma.v4f64`` (``vfmadd...pd``), the
+scalar path keeps ``vfmadd...sd``, and both round exactly once, so a lane of a block still
+equals the same run flown alone bit for bit. On a CPU without FMA it is the plain ``a * b + c``
+(two roundings; LLVM would otherwise call libm's software fma): results then differ from an FMA
+machine's in the last bits, but each machine is still bit-for-bit repeatable.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
+
+import numba
+from llvmlite import ir
+from numba.core import codegen, types
+from numba.extending import intrinsic
 
 from engine._jit import njit
+
+
+def _target_has_fma() -> bool:
+    """Whether numba compiles for a CPU with FMA (its own rule: ``NUMBA_CPU_FEATURES`` if set,
+    else the host's features as LLVM reports them)."""
+    features = numba.config.CPU_FEATURES  # type: ignore[attr-defined]
+    if features is None:
+        features = codegen.get_host_cpu_features()
+    return "+fma" in str(features).split(",")
+
+
+#: True where :func:`fma` is the single-rounding hardware instruction (checked once at import).
+HAS_FMA = _target_has_fma()
+
+
+@intrinsic
+def _fma_llvm(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
+    """``llvm.fma.f64``: a * b + c with one rounding."""
+    if not all(isinstance(x, (types.Float, types.Integer)) for x in (a, b, c)):
+        return None
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def lower(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> Any:
+        x, y, z = (context.cast(builder, v, t, types.float64)
+                   for v, t in zip(args, signature.args, strict=True))  # fmt: skip
+        return builder.fma(x, y, z)  # the llvm.fma.f64 intrinsic
+
+    return sig, lower
+
+
+@njit
+def _fma_plain(a: float, b: float, c: float) -> float:
+    """a * b + c, two roundings (a CPU without FMA)."""
+    return a * b + c
+
+
+#: ``fma(a, b, c)`` = a * b + c; rounded once where :data:`HAS_FMA` (module docstring).
+fma = _fma_llvm if HAS_FMA else _fma_plain
 
 _TWO_OVER_PI = 0.636619772367581382433
 _PIO2_HI = 1.57079632673412561417e00  # first 33 bits of pi/2
@@ -30,11 +83,13 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 @njit
 def sincos(x: float) -> tuple[float, float]:
     """(sin x, cos x) without library calls."""
-    k = math.floor(x * _TWO_OVER_PI + 0.5)
-    r = (x - k * _PIO2_HI) - k * _PIO2_LO
+    k = math.floor(fma(x, _TWO_OVER_PI, 0.5))
+    r = fma(-k, _PIO2_LO, fma(-k, _PIO2_HI, x))
     z = r * r
-    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
-    c = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    ps = fma(z, fma(z, fma(z, fma(z, fma(z, _S6, _S5), _S4), _S3), _S2), _S1)
+    pc = fma(z, fma(z, fma(z, fma(z, fma(z, _C6, _C5), _C4), _C3), _C2), _C1)
+    s = fma(r * z, ps, r)
+    c = fma(z * z, pc, fma(-0.5, z, 1.0))
     q = k - 4.0 * math.floor(k * 0.25)  # quadrant 0..3
     sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
     cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
@@ -55,9 +110,10 @@ def exp_neg(x: float) -> float:
     z2 = z * z
     z4 = z2 * z2
     z8 = z4 * z4
-    p01, p23, p45 = f[0] + f[1] * z, f[2] + f[3] * z, f[4] + f[5] * z
-    p67, p89, p1011 = f[6] + f[7] * z, f[8] + f[9] * z, f[10] + f[11] * z
-    y = (p01 + p23 * z2) + (p45 + p67 * z2) * z4 + ((p89 + p1011 * z2) + f[12] * z4) * z8
+    p01, p23, p45 = fma(f[1], z, f[0]), fma(f[3], z, f[2]), fma(f[5], z, f[4])
+    p67, p89, p1011 = fma(f[7], z, f[6]), fma(f[9], z, f[8]), fma(f[11], z, f[10])
+    y = fma(fma(p67, z2, p45), z4, fma(p23, z2, p01))
+    y = fma(fma(f[12], z4, fma(p1011, z2, p89)), z8, y)
     for _ in range(8):
         y = y * y
     return y

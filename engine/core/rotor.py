@@ -6,6 +6,7 @@ All functions are scalar numba kernels.
 from __future__ import annotations
 
 from engine._jit import njit
+from engine.core.fastmath import fma
 
 
 @njit
@@ -33,9 +34,10 @@ def forward_flight_corrections(airspeed_m_s: float, vmax_m_s: float) -> tuple[fl
     Jacewicz et al., Energies 2022, 15, 7136, Eq. 20-22 (fits valid for about 0-14 m/s).
     """
     v = min(max(airspeed_m_s, 0.0), vmax_m_s)
-    dthrust = ((2.698e-3 * v - 3.636e-2) * v - 2.499e-2) * v
-    dtorque = ((((3.702e-7 * v - 1.043e-5) * v + 6.307e-5) * v + 8.792e-5) * v + 3.363e-4) * v
-    drag = ((1.207e-4 * v - 2.507e-3) * v + 4.553e-2) * v
+    # Horner's scheme, one rounding per degree (fma, engine.core.fastmath).
+    dthrust = fma(fma(2.698e-3, v, -3.636e-2), v, -2.499e-2) * v
+    dtorque = fma(fma(fma(fma(3.702e-7, v, -1.043e-5), v, 6.307e-5), v, 8.792e-5), v, 3.363e-4) * v
+    drag = fma(fma(1.207e-4, v, -2.507e-3), v, 4.553e-2) * v
     return dthrust, dtorque, drag
 
 
@@ -48,5 +50,5 @@ def motor_efficiency(omega_rad_s: float, a0: float, a1: float, a2: float, a3: fl
     spinning-down rotor can make the power neither negative nor infinite.
     """
     rpm = min(max(omega_rad_s * 9.549296585513721, 0.0), 6000.0)  # 60 / (2 pi)
-    eff = ((((a5 * rpm + a4) * rpm + a3) * rpm + a2) * rpm + a1) * rpm + a0
+    eff = fma(fma(fma(fma(fma(a5, rpm, a4), rpm, a3), rpm, a2), rpm, a1), rpm, a0)
     return min(max(eff, floor), 1.0)

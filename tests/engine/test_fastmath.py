@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from engine.core.fastmath import exp_neg, sincos
+from engine._jit import njit
+from engine.core.fastmath import HAS_FMA, exp_neg, fma, sincos
 
 
 @settings(deadline=None, max_examples=300)
@@ -34,3 +37,54 @@ def test_exp_neg_relative_error_over_its_range() -> None:
     assert exp_neg(0.0) == 1.0
     assert exp_neg(5.0) == 1.0  # clamped to its range
     assert exp_neg(-1000.0) == exp_neg(-64.0)
+
+
+@njit
+def _fma_jit(a: float, b: float, c: float) -> float:
+    return fma(a, b, c)
+
+
+@njit
+def _fma_lanes(a: np.ndarray, b: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
+    for i in range(16):  # a literal trip count: the loop vectoriser widens the fma (v4f64)
+        out[i] = fma(a[i], b[i], c[i])
+
+
+def _rounded_once(a: float, b: float, c: float) -> float:
+    """a * b + c computed exactly, then rounded to the nearest double (ties to even)."""
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+_FMA_CASES = [
+    (1.0 + 2.0**-30, 1.0 - 2.0**-30, -1.0),  # exactly -2^-60; a * b + c rounds it to 0
+    (0.1, 10.0, -1.0),  # 0.1 * 10 is 1 + 2^-54 exactly: 5.55e-17, not 0
+    (1.0 + 2.0**-52, 1.0 + 2.0**-52, -1.0),
+    (3.0, 7.0, 0.5),
+    (-1.5e300, 1e8, 1.5e308),
+    (2.0**-600, 2.0**-600, 0.0),  # underflows to 0 either way
+]
+
+
+@pytest.mark.skipif(not HAS_FMA, reason="no FMA on this CPU: fma is a * b + c")
+def test_fma_rounds_once_scalar_and_vectorised() -> None:
+    assert _fma_jit(1.0 + 2.0**-30, 1.0 - 2.0**-30, -1.0) == -(2.0**-60)
+    assert (1.0 + 2.0**-30) * (1.0 - 2.0**-30) - 1.0 == 0.0  # two roundings lose it
+    rng = np.random.default_rng(15)
+    a, b = rng.uniform(-2.0, 2.0, 16), rng.uniform(-2.0, 2.0, 16)
+    c = -a * b  # the product's rounding error is all that is left
+    for k, case in enumerate(_FMA_CASES):
+        a[k], b[k], c[k] = case
+    out = np.empty(16)
+    _fma_lanes(a, b, c, out)
+    for i in range(16):
+        exact = _rounded_once(a[i], b[i], c[i])
+        assert _fma_jit(a[i], b[i], c[i]) == exact
+        assert out[i] == exact  # the vectorised loop rounds the same
+    assert np.count_nonzero(out[len(_FMA_CASES):]) > 0  # a * b + c would give zeros there
+
+
+def test_fma_argument_order_on_exact_sums() -> None:
+    # With or without FMA hardware: a * b + c where that is exact (not a * c + b, ...).
+    for a, b, c in [(3.0, 7.0, 0.5), (-2.0, 0.25, 1.0), (1e10, 1e-10, -1.0)]:
+        if a * b + c == _rounded_once(a, b, c):
+            assert _fma_jit(a, b, c) == a * b + c
