@@ -17,13 +17,16 @@ operation in both: the loop vectoriser widens it to ``llvm.fma.v4f64`` (``vfmadd
 scalar path keeps ``vfmadd...sd``, and both round exactly once, so a lane of a block still
 equals the same run flown alone bit for bit. On a CPU without FMA it is the plain ``a * b + c``
 (two roundings; LLVM would otherwise call libm's software fma): results then differ from an FMA
-machine's in the last bits, but each machine is still bit-for-bit repeatable.
+machine's in the last bits, but each machine is still bit-for-bit repeatable. (numba keys its
+cache on the target CPU's name and features too, so machine code compiled with FMA is never
+loaded where there is none.)
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, cast
 
 import numba
 from llvmlite import ir
@@ -38,7 +41,7 @@ def _target_has_fma() -> bool:
     else the host's features as LLVM reports them)."""
     features = numba.config.CPU_FEATURES  # type: ignore[attr-defined]
     if features is None:
-        features = codegen.get_host_cpu_features()
+        features = codegen.get_host_cpu_features()  # type: ignore[no-untyped-call]
     return "+fma" in str(features).split(",")
 
 
@@ -68,7 +71,7 @@ def _fma_plain(a: float, b: float, c: float) -> float:
 
 
 #: ``fma(a, b, c)`` = a * b + c; rounded once where :data:`HAS_FMA` (module docstring).
-fma = _fma_llvm if HAS_FMA else _fma_plain
+fma = cast(Callable[[float, float, float], float], _fma_llvm if HAS_FMA else _fma_plain)
 
 _TWO_OVER_PI = 0.636619772367581382433
 _PIO2_HI = 1.57079632673412561417e00  # first 33 bits of pi/2

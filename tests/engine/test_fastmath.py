@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 from fractions import Fraction
 
 import numpy as np
@@ -11,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from engine._jit import njit
-from engine.core.fastmath import HAS_FMA, exp_neg, fma, sincos
+from engine.core.fastmath import HAS_FMA, _fma_llvm, _fma_plain, exp_neg, fma, sincos
 
 
 @settings(deadline=None, max_examples=300)
@@ -88,3 +91,17 @@ def test_fma_argument_order_on_exact_sums() -> None:
     for a, b, c in [(3.0, 7.0, 0.5), (-2.0, 0.25, 1.0), (1e10, 1e-10, -1.0)]:
         if a * b + c == _rounded_once(a, b, c):
             assert _fma_jit(a, b, c) == a * b + c
+
+
+def test_a_cpu_without_fma_gets_the_plain_multiply_add() -> None:
+    # NUMBA_CPU_FEATURES="-fma": numba compiles for a CPU without FMA; fma must then be the
+    # two-rounding a * b + c (LLVM would otherwise call libm's slow software fma).
+    code = (
+        "from engine.core import fastmath as F\n"
+        "print(F.HAS_FMA, F.fma is F._fma_plain, F.fma(1 + 2**-30, 1 - 2**-30, -1.0))\n"
+    )
+    env = {**os.environ, "NUMBA_CPU_FEATURES": "-fma"}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          check=True, timeout=300)  # fmt: skip
+    assert done.stdout.split() == ["False", "True", "0.0"]
+    assert fma is (_fma_llvm if HAS_FMA else _fma_plain)

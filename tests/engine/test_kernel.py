@@ -15,7 +15,8 @@ from engine.presets import M690A
 from engine.reference import LONG_SURVEY, SHORT_TRIANGLE
 
 #: The long survey's energy at dt = 1 ms on main before issue 15's kernel work (f59db48,
-#: 537063.0761808679 J, measured); kernel speed-ups keep it to 9 significant digits.
+#: 537063.0761808679 J, measured); kernel speed-ups keep it to 9 significant digits (with the
+#: explicit fma of engine.core.fastmath on an FMA CPU: 537063.0761808676 J, measured).
 LONG_SURVEY_ENERGY_J = 537063.0762
 
 
