@@ -123,7 +123,10 @@ def _shape(rate: float, err: float, m: np.ndarray, i: int, accel: float, dt_s: f
 @njit
 def wrap_pi(angle: float) -> float:
     """Angle wrapped to [-pi, pi) (no library call)."""
-    return angle - TWO_PI * math.floor((angle + math.pi) * (1.0 / TWO_PI))
+    # np.floor gives a float; math.floor an int64, a conversion each way that AVX2 cannot
+    # do 4-wide (no packed double <-> int64 instruction), so the lane loop went scalar there.
+    wrapped: float = angle - TWO_PI * np.floor((angle + math.pi) * (1.0 / TWO_PI))
+    return wrapped
 
 
 @njit

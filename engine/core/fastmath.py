@@ -24,11 +24,11 @@ loaded where there is none.)
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any, cast
 
 import numba
+import numpy as np
 from llvmlite import ir
 from numba.core import codegen, types
 from numba.extending import intrinsic
@@ -86,14 +86,14 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 @njit
 def sincos(x: float) -> tuple[float, float]:
     """(sin x, cos x) without library calls."""
-    k = math.floor(fma(x, _TWO_OVER_PI, 0.5))
+    k = np.floor(fma(x, _TWO_OVER_PI, 0.5))  # a float: math.floor would make an int64
     r = fma(-k, _PIO2_LO, fma(-k, _PIO2_HI, x))
     z = r * r
     ps = fma(z, fma(z, fma(z, fma(z, fma(z, _S6, _S5), _S4), _S3), _S2), _S1)
     pc = fma(z, fma(z, fma(z, fma(z, fma(z, _C6, _C5), _C4), _C3), _C2), _C1)
     s = fma(r * z, ps, r)
     c = fma(z * z, pc, fma(-0.5, z, 1.0))
-    q = k - 4.0 * math.floor(k * 0.25)  # quadrant 0..3
+    q = k - 4.0 * np.floor(k * 0.25)  # quadrant 0..3
     sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
     cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
     return sin_x, cos_x
