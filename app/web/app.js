@@ -2,16 +2,14 @@
 // summary and plot the time series. Errors are RFC 9457 problem+json; those naming a field
 // are shown next to it.
 
-import { $, cancelJob, clearErrors, load, option, placeFieldErrors, queuedNote, showJobState,
-  showProblem, showRequestProblem, value, watchReadiness }
-  from "./common.js";
+import { $, cancelJob, clearErrors, load, option, placeFieldErrors, Poller, queuedNote,
+  showJobState, showProblem, showRequestProblem, value, watchReadiness } from "./common.js";
 import { showVerdict, trackMarkers } from "./gonogo.js";
 import { linePlot } from "./plot.js";
 
 const POLL_MS = 250;
 const MAX_PLOT_POINTS = 2000;
 
-let current = null; // { id, timer, job }
 const references = {}; // name -> { description, wind } (GET /v1/reference-missions)
 let shownWind = null; // the user's own wind inputs while a reference's wind is shown
 
@@ -100,7 +98,7 @@ function applyKind() {
 async function submit(event) {
   event.preventDefault();
   clearErrors();
-  stopPolling();
+  poller.stop();
   const fields = requestFields();
   let response;
   try {
@@ -145,52 +143,31 @@ const placement = {
 
 // --- the job ------------------------------------------------------------------------------
 
-function stopPolling() {
-  if (current && current.timer) clearTimeout(current.timer);
-  current = null;
-  $("cancel").hidden = true;
-}
+const poller = new Poller(POLL_MS, () => { $("cancel").hidden = true; });
 
 function startJob(job) {
   $("job").hidden = false;
   $("summary").hidden = true;
   $("plots").hidden = true;
   $("job-id").textContent = job.id;
-  current = { id: job.id, timer: null, job };
   $("cancel").hidden = false;
-  showJob(job);
+  poller.start(job.id, `/v1/jobs/${job.id}`, showJob, job);
 }
 
-async function poll() {
-  if (!current) return;
-  const id = current.id;
-  let job;
-  try {
-    const response = await fetch(`/v1/jobs/${id}`);
-    job = await response.json();
-    if (!response.ok) throw new Error(job.detail || response.statusText);
-  } catch (err) {
-    if (current && current.id === id) current.timer = setTimeout(poll, POLL_MS * 4);
-    return;
-  }
-  if (current && current.id === id) showJob(job);
-}
-
+// While the job runs: true (poll again); at its end the result.
 function showJob(job) {
-  if (current) current.job = job;
   const sim = job.simulated_time_s;
   if (showJobState(job, sim !== null ? `, ${sim.toFixed(0)} s of flight simulated` : "")) {
-    current.timer = setTimeout(poll, POLL_MS);
-    return;
+    return true;
   }
-  stopPolling();
   if (job.status === "succeeded") showResult(job);
+  return false;
 }
 
 async function cancel() {
-  if (!current) return;
-  const job = await cancelJob(current.id, $("job-error"));
-  if (job && current) showJob(job);
+  if (poller.id === null) return;
+  const job = await cancelJob(poller.id, $("job-error"));
+  if (job) poller.feed(job);
 }
 
 // --- the result ---------------------------------------------------------------------------
@@ -308,7 +285,7 @@ async function init() {
     applyKind();
   };
   const readyKnown = watchReadiness($("ready-banner"), () => {  // a queued job's note follows the banner
-    if (current && current.job && current.job.status === "queued") {
+    if (poller.last && poller.last.status === "queued") {
       $("job-detail").textContent = queuedNote("queued");
     }
   });

@@ -2,7 +2,7 @@
 // calibration job (POST /v1/vehicles/{id}/calibrations), follow it, show the fitted values,
 // the logs used or refused and the cross-validation. Problems naming a field show beside it.
 
-import { $, option, showProblem, value } from "./common.js";
+import { $, option, Poller, showProblem, value } from "./common.js";
 
 const POLL_MS = 500;
 const fmt = (v, d) => (v === null || v === undefined ? "–" : Number(v).toPrecision(d));
@@ -98,19 +98,18 @@ function show(cal) {
   }
 }
 
-async function follow(url) {
-  for (;;) {
-    const response = await fetch(url);
-    const cal = await response.json();
+const poller = new Poller(POLL_MS);
+
+// Follow the calibration at `url` until it ends.
+function follow(url) {
+  poller.start(url, url, (cal) => {
     show(cal);
-    if (cal.status !== "queued" && cal.status !== "running") {
-      $("calibrate").disabled = false;
-      document.body.dataset.calibrated = cal.status;
-      if (cal.vehicle_id) loadVehicles();
-      return;
-    }
-    await new Promise((resolve) => { setTimeout(resolve, POLL_MS); });
-  }
+    if (cal.status === "queued" || cal.status === "running") return true;
+    $("calibrate").disabled = false;
+    document.body.dataset.calibrated = cal.status;
+    if (cal.vehicle_id) loadVehicles();
+    return false;
+  });
 }
 
 async function submit(event) {

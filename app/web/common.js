@@ -207,6 +207,80 @@ export function queuedNote(status) {
   return `workers warming up${readiness.detail ? `: ${readiness.detail}` : ""}`;
 }
 
+/** Polls one thing at a time, the way every page follows a job or a log: `start(id, url,
+ * show, first)` hands `show` each answer of GET `url` (JSON) every `intervalMs` for as long as
+ * it returns true; a failed request is retried four times more slowly. With `first` (a body
+ * already in hand, e.g. the job a POST answered) `show` gets it at once, else the first request
+ * goes at once; `refresh()` asks again now. `start` again replaces the earlier poll, `stop()` ends it: its late
+ * answers are dropped. `feed(body)` shows a body got otherwise (a cancel's answer) as if polled.
+ * `onEnd` runs when a poll ends (`show` said false, or `stop()`), not when one is replaced.
+ * `id` and `last` are the polled thing's, null when none. */
+export class Poller {
+  #mine = null;
+
+  constructor(intervalMs, onEnd = () => {}) {
+    this.intervalMs = intervalMs;
+    this.onEnd = onEnd;
+  }
+
+  get id() { return this.#mine ? this.#mine.id : null; }
+
+  get last() { return this.#mine ? this.#mine.last : null; }
+
+  start(id, url, show, first) {
+    if (this.#mine) clearTimeout(this.#mine.timer);
+    const mine = { id, url, show, timer: null, last: first === undefined ? null : first };
+    this.#mine = mine;
+    if (first === undefined) this.#next(mine, 0);
+    else this.#handle(mine, first);
+  }
+
+  stop() {
+    const mine = this.#mine;
+    if (!mine) return;
+    clearTimeout(mine.timer);
+    this.#mine = null;
+    this.onEnd();
+  }
+
+  refresh() {
+    if (this.#mine) this.#next(this.#mine, 0);
+  }
+
+  feed(body) {
+    if (this.#mine) this.#handle(this.#mine, body);
+  }
+
+  #next(mine, ms) {
+    clearTimeout(mine.timer);
+    mine.timer = setTimeout(() => this.#step(mine), ms);
+  }
+
+  async #step(mine) {
+    let body = null;
+    let ok = false;
+    try {
+      const response = await fetch(mine.url);
+      body = await response.json();
+      ok = response.ok;
+    } catch (err) {
+      ok = false;
+    }
+    if (this.#mine !== mine) return;
+    if (ok) this.#handle(mine, body);
+    else this.#next(mine, this.intervalMs * 4);
+  }
+
+  #handle(mine, body) {
+    mine.last = body;
+    if (mine.show(body)) {
+      if (this.#mine === mine) this.#next(mine, this.intervalMs);
+    } else if (this.#mine === mine) {
+      this.stop();
+    }
+  }
+}
+
 /** Show `job`'s state in the page's #job-status, #job-progress and #job-detail (`more`: text
  * after the running percentage); true while it is queued or running. When it has ended the
  * bar is full if it succeeded, and a failure's problem shows in #job-error. */

@@ -2,7 +2,7 @@
 // model against it (a job), follow the job, show the comparison and plot the overlay.
 // Errors are RFC 9457 problem+json; those naming a field are shown next to it.
 
-import { $, clearErrors, showProblem, showRequestProblem, value } from "./common.js";
+import { $, clearErrors, Poller, showProblem, showRequestProblem, value } from "./common.js";
 import { linePlot } from "./plot.js";
 
 const POLL_MS = 250;
@@ -10,7 +10,6 @@ const MAX_PLOT_POINTS = 2000;
 const FAST_DT_S = 0.01;
 
 let log = null; // the FlightLogPublic shown
-let polling = null; // { kind: "log" | "job", id, timer }
 
 // --- requests -----------------------------------------------------------------------------
 
@@ -76,31 +75,8 @@ function setStatus(id, status, detail = "") {
   $(`${id}-detail`).textContent = detail;
 }
 
-// --- polling ------------------------------------------------------------------------------
-
-function stopPolling() {
-  if (polling && polling.timer) clearTimeout(polling.timer);
-  polling = null;
-  $("cancel").hidden = true;
-}
-
-// Poll `url` until `show` returns false; a failed request is retried, more slowly.
-function poll(kind, id, url, show) {
-  stopPolling();
-  const mine = { kind, id, timer: null };
-  polling = mine;
-  const step = async () => {
-    const { ok, body } = await send(url);
-    if (polling !== mine) return;
-    if (!ok) {
-      mine.timer = setTimeout(step, POLL_MS * 4);
-      return;
-    }
-    if (show(body)) mine.timer = setTimeout(step, POLL_MS);
-    else if (polling === mine) polling = null;
-  };
-  mine.timer = setTimeout(step, POLL_MS);
-}
+// One poll at a time: the log while it parses, then its validation's job.
+const poller = new Poller(POLL_MS, () => { $("cancel").hidden = true; });
 
 // --- the log ------------------------------------------------------------------------------
 
@@ -129,7 +105,7 @@ async function upload(event) {
 }
 
 function openLog(found, detail = "") {
-  stopPolling();
+  poller.stop();
   log = found;
   for (const id of ["job", "result", "plots", "validation"]) $(id).hidden = true;
   $("log").hidden = false;
@@ -138,7 +114,7 @@ function openLog(found, detail = "") {
   $("log-detail").textContent = detail;
   document.body.removeAttribute("data-log");
   document.body.removeAttribute("data-plotted");
-  if (showLog(found)) poll("log", found.id, found.url, showLog);
+  poller.start(found.id, found.url, showLog, found);
 }
 
 // Show the log's state; true while it is still parsing.
@@ -227,7 +203,7 @@ async function validate(event) {
     finish(v.url, job);
     return false;
   };
-  poll("job", v.id, v.job_url, showJob);
+  poller.start(v.id, v.job_url, showJob);
   $("cancel").hidden = false;
   $("cancel").onclick = async () => {
     const { ok: done, body: job } = await send(`${v.job_url}/cancel`, { method: "POST" });

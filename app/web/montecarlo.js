@@ -3,9 +3,8 @@
 // histogram with its KDE, the SOC and voltage bands, the per-run table and a replay of run k.
 // Errors are RFC 9457 problem+json; those naming a field are shown next to it.
 
-import { $, cancelJob, clearErrors, load, option, placeFieldErrors, queuedNote, showProblem,
-  showRequestProblem, value, watchReadiness }
-  from "./common.js";
+import { $, cancelJob, clearErrors, load, option, placeFieldErrors, Poller, queuedNote,
+  showProblem, showRequestProblem, value, watchReadiness } from "./common.js";
 import { bandPlot, histogramPlot } from "./plot.js";
 
 const POLL_MS = 400;
@@ -22,8 +21,8 @@ const FIGURES = [
 const COLUMNS = ["n", "mean", "std", "min", "max", "p5", "p50", "p95"];
 
 const scenarios = {}; // name -> ScenarioPublic
-let current = null; // { id, timer, mc }
-let replaying = null; // { id, timer, run }
+const poller = new Poller(POLL_MS, () => { $("cancel").hidden = true; }); // the Monte-Carlo job
+const replayPoller = new Poller(POLL_MS); // the replay of run k
 
 // --- the request --------------------------------------------------------------------------
 
@@ -68,7 +67,7 @@ function requestBody() {
 async function submit(event) {
   event.preventDefault();
   clearErrors();
-  stopPolling();
+  poller.stop();
   let response;
   try {
     response = await fetch("/v1/predictions", {
@@ -99,12 +98,6 @@ const placement = {
 
 // --- the job ------------------------------------------------------------------------------
 
-function stopPolling() {
-  if (current && current.timer) clearTimeout(current.timer);
-  current = null;
-  $("cancel").hidden = true;
-}
-
 function startJob(job) {
   $("job").hidden = false;
   $("results").hidden = true;
@@ -115,28 +108,12 @@ function startJob(job) {
   $("job-status").dataset.status = job.status;
   $("job-runs").textContent = "";
   $("job-progress").value = 0;
-  current = { id: job.id, timer: null, mc: null };
   $("cancel").hidden = false;
-  poll();
+  poller.start(job.id, `/v1/jobs/${job.id}/monte-carlo`, (mc) => showProgress(job.id, mc));
 }
 
-async function poll() {
-  if (!current) return;
-  const { id } = current;
-  let mc;
-  try {
-    const response = await fetch(`/v1/jobs/${id}/monte-carlo`);
-    mc = await response.json();
-    if (!response.ok) throw new Error(mc.detail || response.statusText);
-  } catch (err) {
-    if (current && current.id === id) current.timer = setTimeout(poll, POLL_MS * 4);
-    return;
-  }
-  if (current && current.id === id) showProgress(mc);
-}
-
-function showProgress(mc) {
-  current.mc = mc;
+// While the job runs: true (poll again); at its end the last results and the failure if any.
+function showProgress(id, mc) {
   $("job-status").textContent = mc.status;
   $("job-status").dataset.status = mc.status;
   $("job-runs").textContent = mc.status === "queued" && queuedNote("queued")
@@ -144,14 +121,10 @@ function showProgress(mc) {
   $("job-runs").dataset.done = String(mc.runs_done);
   $("job-progress").value = mc.progress_pct;
   if (mc.runs_flown > 0) showResults(mc);
-  if (mc.status === "queued" || mc.status === "running") {
-    current.timer = setTimeout(poll, POLL_MS);
-    return;
-  }
-  const { id } = current;
-  stopPolling();
+  if (mc.status === "queued" || mc.status === "running") return true;
   if (mc.status === "failed") showJobError(id);
   document.body.dataset.done = id;
+  return false;
 }
 
 async function showJobError(id) {
@@ -161,12 +134,9 @@ async function showJobError(id) {
 }
 
 async function cancel() {
-  if (!current) return;
-  const job = await cancelJob(current.id, $("job-error"));
-  if (job && current) {
-    clearTimeout(current.timer);
-    poll();
-  }
+  if (poller.id === null) return;
+  const job = await cancelJob(poller.id, $("job-error"));
+  if (job) poller.refresh(); // the answer is the job; the page shows its Monte-Carlo view
 }
 
 // --- the results --------------------------------------------------------------------------
@@ -240,7 +210,7 @@ async function replay(event) {
   event.preventDefault();
   const jobId = $("job-id").textContent;
   clearErrors($("replay-form"));
-  if (replaying && replaying.timer) clearTimeout(replaying.timer);
+  replayPoller.stop();
   const run = $("replay-run").value.trim();
   const response = await fetch(
     `/v1/jobs/${jobId}/monte-carlo/runs/${encodeURIComponent(run)}/replay`, { method: "POST" });
@@ -252,7 +222,6 @@ async function replay(event) {
     placeFieldErrors(errors, placement);
     return;
   }
-  replaying = { id: job.id, timer: null, run: Number(run) };
   $("replay-k").textContent = run;
   $("replay-job").textContent = job.id;
   $("replay-job").href = `/v1/jobs/${job.id}`;
@@ -261,7 +230,7 @@ async function replay(event) {
   $("replay-result").hidden = false;
   delete $("replay-result").dataset.done;
   showRunEnergy(jobId, Number(run));
-  pollReplay(job);
+  replayPoller.start(job.id, `/v1/jobs/${job.id}`, showReplay, job);
 }
 
 async function showRunEnergy(jobId, run) {
@@ -274,18 +243,11 @@ async function showRunEnergy(jobId, run) {
   $("replay-mc-energy").textContent = fixed(energy, 0.001, 3);
 }
 
-async function pollReplay(job) {
-  if (!replaying || replaying.id !== job.id) return;
+// While the replay runs: true (poll again); at its end its energy and series links.
+function showReplay(job) {
   $("replay-status").textContent = job.status;
   $("replay-status").dataset.status = job.status;
-  if (job.status === "queued" || job.status === "running") {
-    replaying.timer = setTimeout(async () => {
-      const response = await fetch(`/v1/jobs/${job.id}`);
-      if (response.ok) pollReplay(await response.json());
-      else replaying.timer = setTimeout(() => pollReplay(job), POLL_MS * 4);
-    }, POLL_MS);
-    return;
-  }
+  if (job.status === "queued" || job.status === "running") return true;
   if (job.status === "succeeded") {
     const energy = job.result.summary.energy_j;
     $("replay-energy").dataset.value = String(energy);
@@ -296,6 +258,7 @@ async function pollReplay(job) {
     $("replay-energy").textContent = "–";
   }
   $("replay-result").dataset.done = job.id;
+  return false;
 }
 
 // --- start --------------------------------------------------------------------------------

@@ -1,14 +1,12 @@
 // The what-if sweep page (issue 11): submit POST /v1/sweeps, poll the job, then plot energy
 // and landing SOC against the swept value (with the reserve line) and list the rows.
 
-import { $, cancelJob, clearErrors, load, option, queuedNote, showJobState, showProblem,
-  showRequestProblem, value, watchReadiness }
-  from "./common.js";
+import { $, cancelJob, clearErrors, load, option, Poller, queuedNote, showJobState, showProblem,
+  showRequestProblem, value, watchReadiness } from "./common.js";
 import { linePlot } from "./plot.js";
 
 const POLL_MS = 250;
 const references = {}; // name -> { wind }
-let current = null; // { id, timer, job }
 let shownWind = null; // the user's own wind inputs while the reference's wind is shown
 
 // --- the request --------------------------------------------------------------------------
@@ -63,7 +61,7 @@ function applyInputs() {
 async function submit(event) {
   event.preventDefault();
   clearErrors();
-  stop();
+  poller.stop();
   let response;
   try {
     response = await fetch("/v1/sweeps", { method: "POST",
@@ -80,47 +78,25 @@ async function submit(event) {
   $("job").hidden = false;
   $("results").hidden = true;
   $("job-id").textContent = job.id;
-  current = { id: job.id, timer: null, job };
   $("cancel").hidden = false;
-  showJob(job);
+  poller.start(job.id, `/v1/jobs/${job.id}`, (j) => showJob(job.id, j), job);
 }
 
 // --- the job ------------------------------------------------------------------------------
 
-function stop() {
-  if (current && current.timer) clearTimeout(current.timer);
-  current = null;
-  $("cancel").hidden = true;
-}
+const poller = new Poller(POLL_MS, () => { $("cancel").hidden = true; });
 
-async function poll() {
-  if (!current) return;
-  const { id } = current;
-  try {
-    const response = await fetch(`/v1/jobs/${id}`);
-    const job = await response.json();
-    if (!response.ok) throw new Error(job.detail || response.statusText);
-    if (current && current.id === id) showJob(job);
-  } catch (err) {
-    if (current && current.id === id) current.timer = setTimeout(poll, POLL_MS * 4);
-  }
-}
-
-function showJob(job) {
-  current.job = job;
-  if (showJobState(job)) {
-    current.timer = setTimeout(poll, POLL_MS);
-    return;
-  }
-  const { id } = current;
-  stop();
+// While the job runs: true (poll again); at its end the sweep.
+function showJob(id, job) {
+  if (showJobState(job)) return true;
   if (job.status === "succeeded") showSweep(id);
+  return false;
 }
 
 async function cancel() {
-  if (!current) return;
-  const job = await cancelJob(current.id, $("job-error"));
-  if (job && current) showJob(job);
+  if (poller.id === null) return;
+  const job = await cancelJob(poller.id, $("job-error"));
+  if (job) poller.feed(job);
 }
 
 // --- the result ---------------------------------------------------------------------------
@@ -183,7 +159,7 @@ async function init() {
     $(id).addEventListener("change", applyInputs);
   }
   const readyKnown = watchReadiness($("ready-banner"), () => {
-    if (current && current.job && current.job.status === "queued") {
+    if (poller.last && poller.last.status === "queued") {
       $("job-detail").textContent = queuedNote("queued");
     }
   });
