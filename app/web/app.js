@@ -3,7 +3,7 @@
 // are shown next to it.
 
 import { $, cancelJob, clearErrors, load, option, placeFieldErrors, Poller, queuedNote,
-  showJobState, showProblem, showRequestProblem, value, watchReadiness } from "./common.js";
+  showJobState, submitJob, value, watchReadiness } from "./common.js";
 import { showVerdict, trackMarkers } from "./gonogo.js";
 import { linePlot } from "./plot.js";
 
@@ -100,37 +100,23 @@ async function submit(event) {
   clearErrors();
   poller.stop();
   const fields = requestFields();
-  let response;
-  try {
-    if (source() === "file") {
-      const file = $("mission-file").files[0];
-      if (!file) {
-        placeFieldErrors([{ loc: ["file"], message: "choose a mission file" }], placement);
-        return;
-      }
-      const form = new FormData();
-      form.append("file", file, file.name);
-      form.append("request", JSON.stringify(fields));
-      form.append("mission_options", JSON.stringify(missionOptions()));
-      response = await fetch("/v1/predictions/upload", { method: "POST", body: form });
-    } else {
-      const body = { ...fields, mission: { type: "reference", name: $("mission-name").value } };
-      response = await fetch("/v1/predictions", {
-        method: "POST",
-        headers: { "content-type": "application/json" },
-        body: JSON.stringify(body),
-      });
+  let job;
+  if (source() === "file") {
+    const file = $("mission-file").files[0];
+    if (!file) {
+      placeFieldErrors([{ loc: ["file"], message: "choose a mission file" }], placement);
+      return;
     }
-  } catch (err) {
-    showProblem($("form-error"), { title: "No answer from the server", detail: String(err) });
-    return;
+    const form = new FormData();
+    form.append("file", file, file.name);
+    form.append("request", JSON.stringify(fields));
+    form.append("mission_options", JSON.stringify(missionOptions()));
+    job = await submitJob("/v1/predictions/upload", form, placement);
+  } else {
+    const body = { ...fields, mission: { type: "reference", name: $("mission-name").value } };
+    job = await submitJob("/v1/predictions", body, placement);
   }
-  const job = await response.json().catch(() => null);
-  if (!response.ok) {
-    showRequestProblem(job || { title: response.statusText, status: response.status }, placement);
-    return;
-  }
-  startJob(job);
+  if (job) startJob(job);
 }
 
 // --- problems -----------------------------------------------------------------------------

@@ -207,6 +207,27 @@ export function queuedNote(status) {
   return `workers warming up${readiness.detail ? `: ${readiness.detail}` : ""}`;
 }
 
+/** POST `body` (an object, sent as JSON, or a FormData) to `url`: the answer's JSON when the
+ * server accepts it, else null after showing why: no answer in #form-error, a problem with
+ * its field errors next to the fields (`placement`, as for showRequestProblem). */
+export async function submitJob(url, body, placement = {}) {
+  const init = body instanceof FormData ? { method: "POST", body }
+    : { method: "POST", headers: { "content-type": "application/json" },
+      body: JSON.stringify(body) };
+  let response;
+  try {
+    response = await fetch(url, init);
+  } catch (err) {
+    showProblem($("form-error"), { title: "No answer from the server", detail: String(err) });
+    return null;
+  }
+  const answer = await response.json().catch(() => null);
+  if (response.ok) return answer;
+  showRequestProblem(answer || { title: response.statusText, status: response.status },
+    placement);
+  return null;
+}
+
 /** Polls one thing at a time, the way every page follows a job or a log: `start(id, url,
  * show, first)` hands `show` each answer of GET `url` (JSON) every `intervalMs` for as long as
  * it returns true; a failed request is retried four times more slowly. With `first` (a body

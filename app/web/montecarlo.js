@@ -4,7 +4,7 @@
 // Errors are RFC 9457 problem+json; those naming a field are shown next to it.
 
 import { $, cancelJob, clearErrors, load, option, placeFieldErrors, Poller, queuedNote,
-  showProblem, showRequestProblem, value, watchReadiness } from "./common.js";
+  showProblem, submitJob, value, watchReadiness } from "./common.js";
 import { bandPlot, histogramPlot } from "./plot.js";
 
 const POLL_MS = 400;
@@ -68,23 +68,8 @@ async function submit(event) {
   event.preventDefault();
   clearErrors();
   poller.stop();
-  let response;
-  try {
-    response = await fetch("/v1/predictions", {
-      method: "POST",
-      headers: { "content-type": "application/json" },
-      body: JSON.stringify(requestBody()),
-    });
-  } catch (err) {
-    showProblem($("form-error"), { title: "No answer from the server", detail: String(err) });
-    return;
-  }
-  const job = await response.json().catch(() => null);
-  if (!response.ok) {
-    showRequestProblem(job || { title: response.statusText, status: response.status }, placement);
-    return;
-  }
-  startJob(job);
+  const job = await submitJob("/v1/predictions", requestBody(), placement);
+  if (job) startJob(job);
 }
 
 // --- problems -----------------------------------------------------------------------------

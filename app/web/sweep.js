@@ -2,7 +2,7 @@
 // and landing SOC against the swept value (with the reserve line) and list the rows.
 
 import { $, cancelJob, clearErrors, load, option, Poller, queuedNote, showJobState, showProblem,
-  showRequestProblem, value, watchReadiness } from "./common.js";
+  submitJob, value, watchReadiness } from "./common.js";
 import { linePlot } from "./plot.js";
 
 const POLL_MS = 250;
@@ -62,19 +62,8 @@ async function submit(event) {
   event.preventDefault();
   clearErrors();
   poller.stop();
-  let response;
-  try {
-    response = await fetch("/v1/sweeps", { method: "POST",
-      headers: { "content-type": "application/json" }, body: JSON.stringify(request()) });
-  } catch (err) {
-    showProblem($("form-error"), { title: "No answer from the server", detail: String(err) });
-    return;
-  }
-  const job = await response.json().catch(() => null);
-  if (!response.ok) {
-    showRequestProblem(job || { title: response.statusText, status: response.status });
-    return;
-  }
+  const job = await submitJob("/v1/sweeps", request());
+  if (!job) return;
   $("job").hidden = false;
   $("results").hidden = true;
   $("job-id").textContent = job.id;
