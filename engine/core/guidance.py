@@ -16,6 +16,7 @@ index  meaning
 6      time (s) of the previous guidance step
 7-9    vehicle position north, east, down (m) at the previous guidance step
 10     1.0 once the reference clock has run a step
+11     1.0 while the reference waits at a stop for the vehicle to come within the radius
 =====  ====================================================================
 """
 
@@ -31,7 +32,8 @@ from engine.core import layout as L
 
 G_LEG, G_HOLD, G_YAW, G_DONE = 0, 1, 2, 3
 G_TAU, G_SCALE, G_T_PREV, G_X_PREV, G_RUN = 4, 5, 6, 7, 10  # G_X_PREV + 0..2: N, E, D
-NGS = 11
+G_WAIT = 11
+NGS = 12
 
 #: ArduCopter's margin in the track scaler, "a 5% buffer for short term variation".
 TRACK_SCALER_MARGIN = 0.05
@@ -88,20 +90,38 @@ TIMED_YAW_SPEED_M_S = 1.0
 
 
 @njit
+def _same_point(route: np.ndarray, k: int) -> bool:
+    """Route rows ``k - 1`` and ``k`` at one point: the reference rests on that interval."""
+    return (route[k, L.R_X] == route[k - 1, L.R_X] and route[k, L.R_Y] == route[k - 1, L.R_Y]
+            and route[k, L.R_Z] == route[k - 1, L.R_Z])  # fmt: skip
+
+
+@njit
 def reference_clock(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: float, z: float,
-                    ap_in: np.ndarray, c: int, W: int) -> float:  # fmt: skip
+                    radius_m: float, ap_in: np.ndarray, c: int, W: int) -> float:  # fmt: skip
     """The reference time of a timed route with a track scaler (``ap_in[P_TRACK]`` > 0).
 
     ArduCopter 4.1+ (``AC_WPNav::advance_wp_target_along_track``) advances its S-curve by
     ``_track_scalar_dt * dt``: along the direction of the target velocity v_t (3-D),
     ``scaler = clamp(0.05 + (track_velocity - kP * track_error) / |v_t|, 0, 1)`` (1 where the
     target is at rest), low-pass filtered with the time constant WPNAV_ACCEL / WPNAV_JERK
-    (``ap_in[P_TRACK + 1]``). The target the vehicle flew to, and its velocity, are the
-    previous step's autopilot inputs; the vehicle's velocity is its position difference over
-    the step (no trigonometry, no library call: only square roots and divisions). Where the
-    reference rests (a delay: samples at the same point, or past the route's end) its time
-    runs with the clock, as the firmware's delay is a timer while the filter recovers
-    towards 1.
+    (``ap_in[P_TRACK + 1]``; the firmware's ``track_scaler_tc = 0.01 * get_wp_acceleration()
+    / _wp_jerk``, cm/s² over m/s³): ``s += (scaler - s) * dt / tc``, the firmware's update, with
+    ``dt / tc`` capped at 1 (reached only where a step is longer than the time constant).
+    The target the vehicle flew to, and its velocity, are the previous step's autopilot
+    inputs; the vehicle's velocity is its position difference over the step (no
+    trigonometry, no library call: only square roots and divisions). Where the reference
+    rests (a delay: samples at the same point, or past the route's end) its time runs with
+    the clock, as the firmware's delay is a timer while the filter recovers towards 1.
+
+    The stop rule of the same function: a waypoint that is not a "fast waypoint" is reached
+    only once the S-curve finished *and* the vehicle is within WPNAV_RADIUS (``radius_m``,
+    3-D) of it ("regular waypoints also require the copter to be within the waypoint
+    radius"), and ``ModeAuto::verify_nav_wp`` starts the delay's timer only then. So where
+    the reference arrives at a rest (route rows ``k`` and ``k + 1`` at one point: a delay)
+    with the vehicle outside the radius, its time stops at the arrival row (``G_WAIT``)
+    until the vehicle comes within the radius; the delay then runs in full. A fast waypoint
+    (flown through, no rest in the route) never waits.
     """
     kp, tc = ap_in[AP.P_TRACK * W + c], ap_in[(AP.P_TRACK + 1) * W + c]
     px = gs[G_X_PREV]
@@ -125,10 +145,21 @@ def reference_clock(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: fl
         scale += (want - scale) * min(dt / tc, 1.0)
         gs[G_SCALE] = scale
         k = int(gs[G_LEG])
-        rest = (gs[G_TAU] >= route[k, L.R_T] or (route[k, L.R_X] == route[k - 1, L.R_X]
-                and route[k, L.R_Y] == route[k - 1, L.R_Y]
-                and route[k, L.R_Z] == route[k - 1, L.R_Z]))  # fmt: skip
-        gs[G_TAU] += dt if rest else scale * dt
+        if gs[G_TAU] >= route[k, L.R_T] or _same_point(route, k):
+            if gs[G_WAIT] != 0.0:  # at a stop: the delay starts once within the radius
+                ex, ey, ez = route[k, L.R_X] - x, route[k, L.R_Y] - y, route[k, L.R_Z] - z
+                if ex * ex + ey * ey + ez * ez <= radius_m * radius_m:
+                    gs[G_WAIT] = 0.0
+            else:
+                gs[G_TAU] += dt
+        else:
+            tau_new = gs[G_TAU] + scale * dt
+            if tau_new >= route[k, L.R_T] and k + 1 < route.shape[0] and _same_point(route, k + 1):
+                ex, ey, ez = route[k, L.R_X] - x, route[k, L.R_Y] - y, route[k, L.R_Z] - z
+                if ex * ex + ey * ey + ez * ez > radius_m * radius_m:
+                    tau_new = route[k, L.R_T]  # arrived at a stop, the vehicle outside
+                    gs[G_WAIT] = 1.0
+            gs[G_TAU] = tau_new
     gs[G_T_PREV] = t
     gs[G_X_PREV], gs[G_X_PREV + 1], gs[G_X_PREV + 2] = x, y, z
     tau: float = gs[G_TAU]
@@ -161,18 +192,20 @@ def guide_timed(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: float,
     feed-forward (``autopilot.P_FF``); the leg speed limits the correction on top of it. The
     reference time is ``t`` unless the run has a track scaler (``autopilot.P_TRACK`` > 0, an
     ArduCopter 4.x S-curve reference): then :func:`reference_clock`, which waits for a
-    vehicle that lags. On an S-curve reference (``P_TRACK + 2`` = 1) the velocity
-    feed-forward is interpolated between the samples' mean velocities and their slope is the
-    acceleration feed-forward (``P_FF + 3..5``); elsewhere both stay as they were (zero
-    acceleration). After the last time the setpoint rests at the last point, and the route
-    is done once the vehicle is within ``radius_m`` of it; a landing is done on its leg once
-    the vehicle is within :data:`LANDING_RADIUS_M` of the ground. The yaw follows the
-    reference velocity where it is faster than :data:`TIMED_YAW_SPEED_M_S`, else it is held.
+    vehicle that lags, and at a stop until the vehicle is within ``radius_m`` of it (the
+    target then rests, with zero velocity and acceleration). On an S-curve reference
+    (``P_TRACK + 2`` = 1) the velocity feed-forward is interpolated between the samples' mean
+    velocities and their slope is the acceleration feed-forward (``P_FF + 3..5``); elsewhere
+    both stay as they were (zero acceleration). After the last time the setpoint rests at
+    the last point, and the route is done once the vehicle is within ``radius_m`` of it; a
+    landing is done on its leg once the vehicle is within :data:`LANDING_RADIUS_M` of the
+    ground. The yaw follows the reference velocity where it is faster than
+    :data:`TIMED_YAW_SPEED_M_S`, else it is held.
     """
     m = route.shape[0]
     tau = t
     if ap_in[AP.P_TRACK * W + c] > 0.0:
-        tau = reference_clock(route, gs, t, x, y, z, ap_in, c, W)
+        tau = reference_clock(route, gs, t, x, y, z, radius_m, ap_in, c, W)
     k = int(gs[G_LEG])
     while k < m - 1 and route[k, L.R_T] <= tau:
         k += 1
@@ -199,6 +232,8 @@ def guide_timed(route: np.ndarray, gs: np.ndarray, t: float, x: float, y: float,
                 an, ae, ad = (wn - vn) / span, (we - ve) / span, (wd - vd) / span
                 off = tau - mid
                 vn, ve, vd = vn + an * off, ve + ae * off, vd + ad * off
+    if gs[G_WAIT] != 0.0:  # a finished S-curve waiting at a stop: the target is at rest
+        vn = ve = vd = an = ae = ad = 0.0
     tx, ty, tz = ax + f * dx, ay + f * dy, az + f * dz
     if vn * vn + ve * ve > TIMED_YAW_SPEED_M_S * TIMED_YAW_SPEED_M_S:  # no hypot call
         gs[G_YAW] = math.atan2(ve, vn)

@@ -197,3 +197,143 @@ def test_bad_track_scaler_settings_name_the_field(changes: dict[str, object],
     with pytest.raises(InvalidParameterError) as err:
         AutopilotParams(**changes)  # type: ignore[arg-type]
     assert err.value.field == field
+
+
+def test_the_scaler_filter_is_the_firmwares_first_order_update() -> None:
+    """``_track_scalar_dt += (scaler - _track_scalar_dt) * dt / tc`` with tc = WPNAV_ACCEL /
+    WPNAV_JERK (AC_WPNav ``track_scaler_tc = 0.01 * get_wp_acceleration() / _wp_jerk``): with
+    the instantaneous scaler held at 0 (a vehicle standing far behind) the filtered scale is
+    ``(1 - dt/tc)^n`` after n steps, and back at 1 (a vehicle far ahead) it is
+    ``1 - (1 - s0) (1 - dt/tc)^n``; the reference time advances by the filtered scale."""
+    from engine.api import track_scaler
+    from engine.navigation import flight_route
+
+    v = _vehicle(wp_jerk_m_s3=2.0)  # tc = 2.5 / 2 = 1.25 s
+    kp, tc, ff = track_scaler(LEG, flight_route(LEG, v), v, gain_table(v))
+    route = _straight_route(5.0, 200.0)
+    ap_in = np.zeros(AP.NP)
+    ap_in[AP.P_TRACK], ap_in[AP.P_TRACK + 1], ap_in[AP.P_TRACK + 2] = kp, tc, ff
+    gs = np.zeros(NGS)
+    gs[G_LEG], gs[G_HOLD] = 1.0, -1.0
+    dt, n1, n2 = 0.01, 300, 200
+    scales, taus = [], []
+    for n in range(n1 + n2 + 1):
+        x = -500.0 if n <= n1 else 1000.0  # behind: scaler 0; ahead: scaler 1 (clamped)
+        guide_timed(route, gs, n * dt, x, 0.0, 0.0, 2.0, ap_in, 0, 1)
+        scales.append(gs[G_SCALE])
+        taus.append(gs[G_TAU])
+    s, tau = np.array(scales), np.array(taus)
+    q = 1.0 - dt / tc
+    # The reference starts from rest (no target velocity at its first step, scaler 1), so
+    # the filter starts from 1 at the second step.
+    down = q ** np.arange(n1)
+    np.testing.assert_allclose(s[1 : n1 + 1], down, rtol=1e-12, atol=1e-15)
+    # n1 - 1 steps at the time constant's rate: e^(-t / tc) in the continuous limit.
+    assert s[n1] == pytest.approx(math.exp(-(n1 - 1) * dt / tc), rel=0.01)
+    up = 1.0 - (1.0 - down[-1]) * q ** np.arange(1, n2 + 1)
+    np.testing.assert_allclose(s[n1 + 1 :], up, rtol=1e-12)
+    np.testing.assert_allclose(np.diff(tau), s[1:] * dt, rtol=1e-9, atol=1e-15)
+
+
+#: A 40 m leg north with a 6 s delay at its end, then 40 m east (no take-off or landing).
+STOP = MissionSpec(np.array([[0, 0, -10.0], [40, 0, -10], [40, 40, -10]]),
+                   hold_s=np.array([0.0, 6.0, 0.0]), takeoff=False, return_to_start=False,
+                   land=False)  # fmt: skip
+
+
+def _lagging_run(mission: MissionSpec, kp: float, speed: float, t_end: float,
+                 radius: float = 2.0) -> dict[str, np.ndarray]:  # fmt: skip
+    """Drive guide_timed at 100 Hz on the mission's S-curve reference with a vehicle that
+    flies straight at its last setpoint at most ``speed`` m/s (a slow vehicle), the scaler
+    at gain ``kp``. Returns the clock, reference time, wait flag and vehicle position."""
+    from engine.core.guidance import G_WAIT
+
+    route = plan_arducopter(mission, _vehicle()).route
+    ap_in = np.zeros(AP.NP)
+    ap_in[AP.P_TRACK], ap_in[AP.P_TRACK + 1], ap_in[AP.P_TRACK + 2] = kp, 2.5, 1.0
+    gs = np.zeros(NGS)
+    gs[G_LEG], gs[G_HOLD] = 1.0, -1.0
+    p, dt = route[0, :3].copy(), 0.01
+    out: dict[str, list[object]] = {"t": [], "tau": [], "wait": [], "pos": []}
+    for n in range(round(t_end / dt)):
+        if n:
+            d = ap_in[AP.P_TARGET : AP.P_TARGET + 3] - p
+            dist = float(np.linalg.norm(d))
+            if dist > 0.0:
+                p = p + d / dist * min(speed * dt, dist)
+        guide_timed(route, gs, n * dt, p[0], p[1], p[2], radius, ap_in, 0, 1)
+        for key, value in (("t", n * dt), ("tau", gs[G_TAU]), ("wait", gs[G_WAIT]),
+                           ("pos", p.copy())):  # fmt: skip
+            out[key].append(value)
+    return {key: np.array(value) for key, value in out.items()} | {"route": route}
+
+
+def test_a_stops_delay_starts_once_the_vehicle_is_within_the_radius() -> None:
+    """AC_WPNav: a waypoint that is not a fast waypoint is reached once the S-curve finished
+    and the vehicle is within WPNAV_RADIUS; only then does the delay's timer start. A vehicle
+    held to 1 m/s with a weak scaler gain (0.02) arrives metres behind the reference: the
+    reference time stops at the arrival while the vehicle is outside the radius, for
+    (distance - radius) / speed, and then the delay runs in full, so the reference leaves
+    the stop that much later than the plan's delay says."""
+    run = _lagging_run(STOP, 0.02, 1.0, 90.0)
+    route, t, tau, wait = run["route"], run["t"], run["tau"], run["wait"]
+    dist = np.linalg.norm(run["pos"] - np.array([40.0, 0.0, -10.0]), axis=1)
+    rest = np.flatnonzero(np.all(route[1:, :3] == route[:-1, :3], axis=1)) + 1
+    arrival, last = route[rest[0] - 1, L.R_T], route[rest[-1], L.R_T]  # the delay's rows
+    waiting = np.flatnonzero(wait != 0.0)
+    assert waiting.size and np.all(np.diff(waiting) == 1)  # one wait, at the stop
+    i0, i1 = waiting[0], waiting[-1]
+    assert np.all(tau[i0 : i1 + 1] == arrival)  # the reference's time stands still
+    assert np.all(dist[i0 : i1 + 1] > 2.0) and dist[i1 + 1] <= 2.0
+    # The vehicle flies straight in at 1 m/s: the wait is the time to enter the radius.
+    wait_s = t[i1 + 1] - t[i0]
+    assert wait_s == pytest.approx((dist[i0] - 2.0) / 1.0, abs=0.02)
+    assert wait_s > 3.0
+    # Then the delay runs on the clock: the reference leaves the stop a full delay later.
+    leave = t[np.flatnonzero(tau > last)[0]]
+    assert leave - t[i1 + 1] == pytest.approx(last - arrival, abs=0.02)
+    assert leave - t[i0] == pytest.approx(wait_s + last - arrival, abs=0.03)
+
+
+def test_a_fast_waypoint_does_not_wait_for_the_radius() -> None:
+    """The same slow vehicle through the same corner without a delay (a fast waypoint: "fast
+    waypoints are complete once the intermediate point reaches the destination"): the
+    reference passes the waypoint with the vehicle metres outside the radius, never waits."""
+    fast = replace(STOP, hold_s=None)
+    plan = plan_arducopter(fast, _vehicle())
+    run = _lagging_run(fast, 0.02, 1.0, 90.0)
+    dist = np.linalg.norm(run["pos"] - np.array([40.0, 0.0, -10.0]), axis=1)
+    assert not np.any(run["wait"])
+    passed = np.flatnonzero(run["tau"] >= plan.waypoint_times_s[1])[0]
+    assert dist[passed] > 4.0
+    assert np.all(np.diff(run["tau"]) > 0.0)
+
+
+def test_a_sluggish_vehicle_starts_the_delay_inside_the_radius() -> None:
+    """Through the kernel: the M690A with slow rate loops (2 rad/s) overshoots an S-curve
+    stop by over 3 m; the reference waits at the stop until the vehicle is back within
+    WPNAV_RADIUS and then holds for the whole delay, so it leaves the stop later than the
+    plan's delay after its arrival. The route's ``leg`` column is the reference's row."""
+    mission = MissionSpec(np.array([[0, 0, -10.0], [60, 0, -10], [60, 30, -10]]),
+                          hold_s=np.array([0.0, 6.0, 0.0]), takeoff=False,
+                          return_to_start=False, land=False)  # fmt: skip
+    v = _vehicle(rate_bandwidth_rad_s=2.0)
+    route = plan_arducopter(mission, v).route
+    rest = np.flatnonzero(np.all(route[1:, :3] == route[:-1, :3], axis=1)) + 1
+    arrival, last = rest[0] - 1, rest[-1]
+    delay = route[last, L.R_T] - route[arrival, L.R_T]
+    r = simulate(mission, v, options=SimOptions(dt_s=0.005))
+    assert r.outcome == "completed"
+    t, leg = r.column("time_s"), r.column("leg").astype(int)
+    xyz = np.column_stack([r.column("x_m"), r.column("y_m"), r.column("z_m")])
+    dist = np.linalg.norm(xyz - np.array([60.0, 0.0, -10.0]), axis=1)
+    i_arr = np.flatnonzero(leg > arrival)[0]  # the S-curve finished at the stop
+    back = np.flatnonzero(dist[i_arr:] <= 2.0)
+    assert back.size  # it comes back within the radius before it leaves
+    i_in = i_arr + back[0]
+    t_leave = t[np.flatnonzero(leg > last)[0]]
+    assert dist[i_arr] > 2.0
+    assert t[i_in] - t[i_arr] > 2.0  # it took the vehicle seconds to come back in
+    step = t[1] - t[0]  # the series' output step
+    assert t_leave - t[i_in] == pytest.approx(delay, abs=step + 0.01)
+    assert t_leave - t[i_arr] > delay + 2.0
