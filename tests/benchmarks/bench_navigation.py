@@ -7,7 +7,8 @@ Prints flight time, energy, final SOC, flown distance and waypoint passes of eac
 (figures in docs/navigation.md): ``.venv/bin/python tests/benchmarks/bench_navigation.py``;
 ``--sensitivity`` the planned durations under changes, ``--stop`` the overshoot at a stop with
 the track scaler and the acceleration feed-forward on and off, ``--speed`` the wall time of
-the long survey at dt 1 ms.
+the long survey at dt 1 ms, ``--radius`` the stop rule (a delay starts once the vehicle is
+within WPNAV_RADIUS) with a vehicle that keeps up and a sluggish one.
 """
 
 from __future__ import annotations
@@ -101,7 +102,37 @@ def speed() -> None:
               f"load {os.getloadavg()[0]:.2f}")
 
 
+def radius() -> None:
+    """The stop rule at a 6 s delay (the mission of test_a_sluggish_vehicle_starts_the_delay_
+    inside_the_radius, dt 5 ms): the M690A as it is, and with 2 rad/s rate loops."""
+    mission = MissionSpec(np.array([[0, 0, -10.0], [60, 0, -10], [60, 30, -10]]),
+                          hold_s=np.array([0.0, 6.0, 0.0]), takeoff=False,
+                          return_to_start=False, land=False)  # fmt: skip
+    for name, changes in (("M690A", {}), ("rate loops 2 rad/s", {"rate_bandwidth_rad_s": 2.0})):
+        v = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter",
+                                                 **changes))  # fmt: skip
+        plan = plan_arducopter(mission, v)
+        route = plan.route
+        rest = np.flatnonzero(np.all(route[1:, :3] == route[:-1, :3], axis=1)) + 1
+        arrival, last = rest[0] - 1, rest[-1]
+        r = simulate(mission, v, options=SimOptions(dt_s=0.005))
+        t, leg = r.column("time_s"), r.column("leg").astype(int)
+        xyz = np.column_stack([r.column("x_m"), r.column("y_m"), r.column("z_m")])
+        dist = np.linalg.norm(xyz - np.array([60.0, 0.0, -10.0]), axis=1)
+        i_arr = int(np.flatnonzero(leg > arrival)[0])
+        i_in = i_arr + int(np.flatnonzero(dist[i_arr:] <= mission.waypoint_radius_m)[0])
+        t_leave = float(t[np.flatnonzero(leg > last)[0]])
+        print(f"{name}: S-curve at the stop at {t[i_arr]:.1f} s with the vehicle "
+              f"{dist[i_arr]:.2f} m away, within the radius at {t[i_in]:.1f} s (waited "
+              f"{t[i_in] - t[i_arr]:.1f} s), leaves at {t_leave:.1f} s (delay "
+              f"{t_leave - t[i_in]:.1f} s, planned {route[last, 7] - route[arrival, 7]:.1f} s), "
+              f"flight {r.flight_time_s:.2f} s (plan {plan.duration_s:.2f} s)")  # fmt: skip
+
+
 def main() -> None:
+    if "--radius" in sys.argv:
+        radius()
+        return
     if "--sensitivity" in sys.argv:
         sensitivity()
         return
