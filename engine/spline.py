@@ -23,10 +23,11 @@ Written from ArduPilot's ``libraries/AP_Math/SplineCurve.cpp`` and
   changing by at most that acceleration per step.
 * Joins: a straight leg flown into a spline ends at the spline's origin speed (its S-curve's
   destination speed, ``set_destination_speed_max``); a straight leg after a spline starts at
-  the spline's end speed (``set_origin_speed_max``). ArduPilot changes the S-curve's end
-  speeds in closed form; here the leg's rest-to-rest S-curve is planned over a longer line and
-  cut where its speed is the join speed (an approximation of the same jerk-limited shape).
-  A straight leg between two splines is joined at the lower of the two speeds at both ends.
+  the spline's end speed (``set_origin_speed_max``), each end in closed form as the firmware
+  rebuilds it (:func:`engine.scurve.join_profile`, ``SCurve::calculate_path``). A spline
+  before a straight leg ends at no more than that leg's rest-to-rest peak speed (what
+  ``set_origin_speed_max`` returns to ``set_wp_destination_next``); a straight leg between
+  two splines takes each end's speed on its own.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from numpy.typing import NDArray
 
 from engine.mission import LEG_WAYPOINT, MissionSpec
 from engine.nav_legs import Leg
-from engine.scurve import Profile, kinematic_limit, leg_profile, snap_limit
+from engine.scurve import join_profile, kinematic_limit, leg_profile, snap_limit
 from engine.vehicle import AutopilotParams
 
 __all__ = ["SPLINE_DT_S", "SplinePath", "hermite", "spline_flags", "spline_legs", "spline_path"]
@@ -188,59 +189,6 @@ def spline_path(p0: NDArray[np.float64], p1: NDArray[np.float64], v0: NDArray[np
     return SplinePath(np.array(times), np.array(pos), np.array(speeds), v1.copy(), speed)
 
 
-def cut_profile(length: float, speed: float, accel: float, jerk: float, snap: float,
-                v_in: float, v_out: float) -> Profile:  # fmt: skip
-    """The S-curve of a straight leg of ``length`` joined to splines: starting at ``v_in``
-    and/or ending at ``v_out`` (0: from/to rest). A rest-to-rest S-curve over a longer line
-    (the leg plus ``e`` before and/or after), cut to the leg, with ``e`` where the speed at
-    the cut is the join speed (bisection)."""
-    both = v_in > 0.0 and v_out > 0.0
-    if both:
-        v_in = v_out = min(v_in, v_out)
-    v_join = max(v_in, v_out)
-    # A one-sided join can be no faster than the leg reaches from rest (or stops from) over
-    # its length: the peak of a rest-to-rest S-curve over twice the length.
-    cap = speed
-    if not both:
-        cap = min(speed, leg_profile(2.0 * length, speed, accel, jerk, snap).speed_m_s)
-    v_join = min(v_join, cap * (1.0 - 1e-9))
-    lo, hi = 0.0, (length + 10_000.0) if both else length
-    pre = v_in > 0.0
-    for _ in range(60):
-        e = 0.5 * (lo + hi)
-        p = leg_profile(length + (2.0 if both else 1.0) * e, speed, accel, jerk, snap)
-        # Speed at distance e from the start (by symmetry, at distance e from the end).
-        if _time_at(p, e)[1] < v_join:
-            lo = e
-        else:
-            hi = e
-    e = hi
-    p = leg_profile(length + (2.0 if both else 1.0) * e, speed, accel, jerk, snap)
-    s_a = e if pre else 0.0
-    t_a = _time_at(p, s_a)[0] if pre else 0.0
-    t_b = _time_at(p, s_a + length)[0]
-    return replace(p, length_m=length, t0=p.t0 - t_a, s0=p.s0 - s_a, duration_s=t_b - t_a,
-                   accel_end_s=max(0.0, p.accel_end_s - t_a),
-                   decel_start_s=min(p.decel_start_s - t_a, t_b - t_a))  # fmt: skip
-
-
-def _time_at(p: Profile, s: float) -> tuple[float, float]:
-    """Time and speed on ``p`` at distance ``s`` (grid, then Newton steps)."""
-    if s <= 0.0:
-        return 0.0, 0.0
-    if s >= p.length_m:
-        return p.duration_s, 0.0
-    grid = np.linspace(0.0, p.duration_s, 2001)
-    _, _, sg = p.at(grid)
-    t = float(np.interp(s, sg, grid))
-    for _ in range(4):
-        _, v, sv = p.at(t)
-        if float(v) <= 1e-9:
-            break
-        t = min(max(t + (s - float(sv)) / float(v), 0.0), p.duration_s)
-    return t, float(p.at(t)[1])
-
-
 def spline_legs(mission: MissionSpec, legs: list[Leg], ap: AutopilotParams,
                 g: float) -> tuple[list[Leg], dict[int, SplinePath]]:  # fmt: skip
     """The legs of ``mission`` with its spline legs flown (module docstring): the legs, the
@@ -290,12 +238,11 @@ def spline_legs(mission: MissionSpec, legs: list[Leg], ap: AutopilotParams,
             elif flags[i + 1]:
                 v_dest = o_max.get(i + 1, 0.0)
             else:
+                # set_wp_destination_next after a spline: the spline ends at what the straight
+                # leg's set_origin_speed_max returns, at most its rest-to-rest peak speed.
                 nl = legs[i + 1]
-                v_dest = min(nl.speed_limit, leg_profile(2.0 * nl.length_m, nl.speed_limit,
-                                                         nl.accel_limit, ap.wp_jerk_m_s3,
-                                                         snap).speed_m_s)  # fmt: skip
-                if nl.fast and i + 2 < n and flags[i + 2]:  # joined at one speed both ends
-                    v_dest = min(v_dest, o_max.get(i + 2, v_dest))
+                v_dest = leg_profile(nl.length_m, nl.speed_limit, nl.accel_limit,
+                                     ap.wp_jerk_m_s3, snap).speed_m_s  # fmt: skip
             path = spline_path(leg.start, ends[i], v0s[i], v1s[i], lims[i], v_in, v_dest)
             paths[i] = path
             out[i] = replace(leg, profile=replace(leg.profile, duration_s=path.duration_s))
@@ -303,8 +250,8 @@ def spline_legs(mission: MissionSpec, legs: list[Leg], ap: AutopilotParams,
             continue
         v_out = o_max.get(i + 1, 0.0) if leg.fast and i + 1 < n and flags[i + 1] else 0.0
         if v_in > 0.0 or v_out > 0.0:
-            prof = cut_profile(leg.length_m, leg.speed_limit, leg.accel_limit, ap.wp_jerk_m_s3,
-                               snap, v_in, v_out)  # fmt: skip
+            prof = join_profile(leg.length_m, leg.speed_limit, leg.accel_limit,
+                                ap.wp_jerk_m_s3, snap, v_in, v_out)  # fmt: skip
             out[i] = replace(leg, profile=prof)
             carried = float(prof.at(prof.duration_s)[1])
         else:

@@ -92,8 +92,10 @@ TIMED_YAW_SPEED_M_S = 1.0
 @njit
 def _same_point(route: np.ndarray, k: int) -> bool:
     """Route rows ``k - 1`` and ``k`` at one point: the reference rests on that interval."""
-    return (route[k, L.R_X] == route[k - 1, L.R_X] and route[k, L.R_Y] == route[k - 1, L.R_Y]
-            and route[k, L.R_Z] == route[k - 1, L.R_Z])  # fmt: skip
+    same: bool = (route[k, L.R_X] == route[k - 1, L.R_X]
+                  and route[k, L.R_Y] == route[k - 1, L.R_Y]
+                  and route[k, L.R_Z] == route[k - 1, L.R_Z])  # fmt: skip
+    return same
 
 
 @njit

@@ -194,3 +194,111 @@ def test_long_spline_coarser_step_flies_the_same(monkeypatch: pytest.MonkeyPatch
     assert abs(coarse.duration_s - fine.duration_s) < 1e-3 * fine.duration_s
     grid = np.linspace(0.0, fine.duration_s, 200)
     assert np.max(np.linalg.norm(coarse.disp(grid) - fine.disp(grid), axis=1)) < 1.0
+
+
+# --- the S-curve's end speeds at a join, in closed form (SCurve::calculate_path) ----------
+
+#: WPNAV_ACCEL, WPNAV_JERK and the snap of the defaults (tj = 0.3 s).
+ACC, JERK = 2.5, 1.0
+SNAP = JERK * math.pi / (2.0 * 0.3)
+
+
+def _built(v0: float, change: tuple[float, float, float, float]) -> tuple[float, float, float]:
+    """Distance, end speed and peak |acceleration| of a speed change built segment by
+    segment (the profile's own integrals, not the closed form)."""
+    from engine.scurve import Profile, _Builder
+
+    b = _Builder()
+    b.v = v0
+    b.pulses(*change, 1.0)
+    rows = np.array(b.rows).reshape(-1, 7)
+    prof = Profile(length_m=b.s, speed_m_s=b.v, t0=rows[:, 0], dur=rows[:, 1],
+                   kind=rows[:, 2].astype(np.int64), jerk=rows[:, 3], a0=rows[:, 4],
+                   v0=rows[:, 5], s0=rows[:, 6], accel_end_s=b.t, decel_start_s=b.t,
+                   duration_s=b.t)  # fmt: skip
+    a = prof.at(np.linspace(0.0, b.t, 4001))[0]
+    return b.s, b.v, float(np.abs(a).max())
+
+
+@pytest.mark.parametrize(("v0", "vm", "length", "case"), [
+    (3.0, 5.0, 50.0, "speed, jerk-limited"),
+    (1.0, 9.0, 200.0, "speed, at WPNAV_ACCEL"),
+    (1.0, 10.0, 30.0, "length, at WPNAV_ACCEL"),
+    (1.0, 10.0, 15.0, "length, jerk-limited"),
+    (4.9, 5.0, 50.0, "one pulse pair, jerk lowered"),
+    (5.0, 8.0, 6.0, "no room"),
+])  # fmt: skip
+def test_speed_change_is_the_firmwares_closed_form(v0: float, vm: float, length: float,
+                                                   case: str) -> None:  # fmt: skip
+    """Each branch of SCurve::calculate_path from a non-zero speed: the change reaches
+    ``vm`` exactly where the speed limits it and covers ``length`` exactly where the length
+    does, never more, within WPNAV_ACCEL and the jerk; and its times are the firmware's
+    closed forms (pulse tj = J pi / (2 S); A from A^2 / J + A tj = dv on the jerk-limited
+    speed case, t4 = dv / A - R at the acceleration limit, the length's quadratic in t4 and
+    cubic in A, Jm = A / tj for one pulse pair)."""
+    from engine.scurve import speed_change
+
+    jm, tj, t2, t4 = speed_change(v0, vm, length, ACC, JERK, SNAP)
+    dist, v_end, a_max = _built(v0, (jm, tj, t2, t4))
+    if case == "no room":  # 4 v0 tj >= length: the firmware makes no change
+        assert (jm, tj, t2, t4) == (0.0, 0.0, 0.0, 0.0) and dist == 0.0
+        return
+    a = jm * (tj + t2)  # the constant acceleration reached
+    ramp = 2.0 * tj + t2
+    assert tj == pytest.approx(0.3)
+    assert a <= ACC * (1 + 1e-12) and a_max <= a * (1 + 1e-9) and jm <= JERK * (1 + 1e-12)
+    assert dist <= length * (1 + 1e-12) and v_end <= vm * (1 + 1e-12)
+    if case.startswith("speed"):
+        assert v_end == pytest.approx(vm, abs=1e-9) and dist < length
+    if case == "speed, jerk-limited":
+        assert t4 == 0.0
+        assert a == pytest.approx(0.5 * JERK * (-tj + math.sqrt(tj * tj + 4 * (vm - v0) / JERK)))
+    if case == "speed, at WPNAV_ACCEL":
+        assert a == pytest.approx(ACC) and t4 == pytest.approx((vm - v0) / ACC - ramp)
+    if case.startswith("length"):
+        assert dist == pytest.approx(length, rel=1e-9) and v_end < vm
+        # D = (v0 + dv / 2)(2 R + t4) with dv = A (R + t4)
+        assert (v0 + 0.5 * a * (ramp + t4)) * (2 * ramp + t4) == pytest.approx(length, rel=1e-9)
+    if case == "length, at WPNAV_ACCEL":
+        assert a == pytest.approx(ACC) and t4 > 0.0
+    if case == "length, jerk-limited":
+        assert t4 == 0.0 and a < ACC and 2 * v0 * ramp + a * ramp**2 == pytest.approx(length)
+    if case == "one pulse pair, jerk lowered":
+        # (vm - v0) / (2 tj) < J tj: tj kept, Jm = A / tj, no constant parts
+        assert t2 == t4 == 0.0 and jm == pytest.approx((vm - v0) / (2 * tj) / tj)
+        assert v_end == pytest.approx(vm, abs=1e-12)
+
+
+def test_join_profile_starts_and_ends_at_the_join_speeds() -> None:
+    """SCurve::set_origin_speed_max / set_destination_speed_max on a straight leg: the leg
+    starts at the origin speed and ends at the destination speed exactly, covers its length
+    exactly, stays within the rest-to-rest peak; from and to rest it is the rest-to-rest
+    profile itself; where half the leg is too short to slow to the join speed it ends at the
+    lowest speed that fits, still exactly at the destination."""
+    from engine.scurve import join_profile, leg_profile
+
+    rest = leg_profile(100.0, 5.0, ACC, JERK, SNAP)
+    same = join_profile(100.0, 5.0, ACC, JERK, SNAP, 0.0, 0.0)
+    assert same is rest or np.array_equal(same.t0, rest.t0)
+    for v_in, v_out, length in ((3.0, 0.0, 100.0), (0.0, 3.0, 100.0), (3.0, 2.0, 100.0),
+                                (1.0, 4.5, 20.0), (4.0, 4.0, 8.0)):  # fmt: skip
+        p = join_profile(length, 5.0, ACC, JERK, SNAP, v_in, v_out)
+        peak = leg_profile(length, 5.0, ACC, JERK, SNAP).speed_m_s
+        a, v, s = p.at(np.linspace(0.0, p.duration_s, 20001))
+        assert v[0] == pytest.approx(min(v_in, peak), abs=1e-12)
+        assert s[-1] == pytest.approx(length, abs=1e-9)
+        assert np.all(np.diff(s) >= -1e-12) and v.max() <= peak * (1 + 1e-9)
+        assert np.abs(a).max() <= ACC * (1 + 1e-9)
+        if (v_in, v_out) != (4.0, 4.0):
+            assert v[-1] == pytest.approx(min(v_out, p.speed_m_s), abs=1e-9)
+    # 8 m at 4 m/s in and out: the peak over 8 m is below 4 (so 4 in is capped to it), and
+    # the way down to the capped speed needs no room: it ends where it started.
+    short = join_profile(8.0, 5.0, ACC, JERK, SNAP, 4.0, 4.0)
+    peak = leg_profile(8.0, 5.0, ACC, JERK, SNAP).speed_m_s
+    assert float(short.at(0.0)[1]) == pytest.approx(peak)
+    assert float(short.at(short.duration_s)[1]) == pytest.approx(peak, abs=1e-9)
+    # A 50 m leg from 6 m/s that cannot slow from its 8 m/s peak to 3 m/s in 25 m: the
+    # firmware's shortened change would run past the waypoint; here it ends above 3 m/s.
+    p = join_profile(50.0, 8.0, ACC, JERK, SNAP, 6.0, 3.0)
+    end = p.at(p.duration_s)
+    assert float(end[1]) > 3.5 and float(end[2]) == pytest.approx(50.0, abs=1e-9)
