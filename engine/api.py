@@ -22,7 +22,13 @@ from engine.mission import MissionSpec
 from engine.navigation import flight_route, waypoint_passes
 from engine.options import FAST_OPTIONS, FLIGHT_TIME_CAP_S, SimOptions
 from engine.results import OUTCOMES, SERIES_COLUMNS, MissionResult, Outcome, result_of
-from engine.turbulence import turbulence_ned
+from engine.turbulence import (
+    TurbulencePlan,
+    cached_noise,
+    fill_turbulence,
+    turbulence_ned,
+    turbulence_plan,
+)
 from engine.vehicle import VehicleParams
 from engine.wind import WindSpec
 
@@ -57,7 +63,12 @@ OFFSET_COLUMNS = ("north_m", "east_m", "down_m", "vn_m_s", "ve_m_s", "vd_m_s",
 @dataclass(frozen=True)
 class RunInputs:
     """One run's kernel inputs (:func:`prepare_run`; shared by ``simulate`` and
-    ``engine.batch.simulate_batch``)."""
+    ``engine.batch.simulate_batch``).
+
+    ``turb`` is the run's turbulence (n, 3), or, from ``prepare_run(draw_turbulence=False)``,
+    empty: ``turb_plan`` says how to fill it (``engine.turbulence.fill_turbulence``) and
+    ``turb_samples`` how many samples it has (0 without turbulence).
+    """
 
     state0: NDArray[np.float64]
     vp: NDArray[np.float64]
@@ -67,6 +78,11 @@ class RunInputs:
     accel: NDArray[np.float64]
     landing: NDArray[np.float64]
     max_steps: int
+    turb_plan: TurbulencePlan | None = None
+
+    @property
+    def turb_samples(self) -> int:
+        return 0 if self.turb_plan is None else self.turb_plan.n
 
 
 def step_periods(options: SimOptions) -> tuple[int, int]:
@@ -81,9 +97,12 @@ def step_periods(options: SimOptions) -> tuple[int, int]:
 def prepare_run(mission: MissionSpec, route: NDArray[np.float64], vehicle: VehicleParams,
              wind: WindSpec, options: SimOptions, initial_offset: NDArray[np.float64] | None,
              noise_cache: dict[tuple[int, ...], NDArray[np.float64]] | None = None,
-             speed_scale: float = 1.0) -> RunInputs:  # fmt: skip
+             speed_scale: float = 1.0, *, draw_turbulence: bool = True) -> RunInputs:  # fmt: skip
     """One run's kernel inputs; ``speed_scale`` multiplies the kernel's route speeds (the
-    caller passes the mission and route the run flies, for its time limit and turbulence)."""
+    caller passes the mission and route the run flies, for its time limit and turbulence).
+
+    ``draw_turbulence=False`` leaves ``turb`` empty and only plans it (``turb_plan``): the
+    caller fills it where the kernel reads it (``engine.batch``)."""
     t_max = options.max_flight_time_s or min(nominal_duration_s(route, vehicle) * 2.0 + 120.0,
                                              FLIGHT_TIME_CAP_S)  # fmt: skip
     state0 = initial_state(route, vehicle)
@@ -93,18 +112,24 @@ def prepare_run(mission: MissionSpec, route: NDArray[np.float64], vehicle: Vehic
         _apply_offset(state0, initial_offset)
     ap = vehicle.autopilot
     gains = gain_table(vehicle)
+    plan = turbulence_plan(wind, mission, route, t_max)
+    turb = np.zeros((0, 3))
+    if plan is not None and draw_turbulence:
+        turb = np.empty((plan.n, 3))
+        fill_turbulence(plan, cached_noise(plan.seeds, plan.n, noise_cache), turb)
     return RunInputs(
         state0=state0,
         vp=vehicle.to_array(soc0=options.initial_soc,
                             battery_ends_flight=options.battery_ends_flight),
         gains=gains,
         wind_mean=wind.mean_ned_m_s(),
-        turb=turbulence_ned(wind, mission, route, t_max, noise_cache),
+        turb=turb,
         accel=np.array([ap.max_accel_m_s2, ap.max_vertical_accel_m_s2,
                         ap.max_angular_accel_rad_s2, ap.max_yaw_accel_rad_s2]),
         landing=np.array([ap.land_slow_below_m, ap.land_speed_m_s, speed_scale,
                           *track_scaler(mission, route, vehicle, gains)]),
         max_steps=math.ceil(t_max / options.dt_s),
+        turb_plan=plan,
     )
 
 

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import os
+import queue
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -18,6 +19,7 @@ from engine.api import (
     OFFSET_COLUMNS,
     OUTCOMES,
     MissionResult,
+    RunInputs,
     SimOptions,
     WindSpec,
     check_shared,
@@ -26,11 +28,12 @@ from engine.api import (
     step_periods,
 )
 from engine.core import layout as L
-from engine.core.inputs import flight_config, outputs, run_arrays
+from engine.core.inputs import FlightConfig, flight_config, outputs, run_arrays
 from engine.core.loop import LANES, fly, fly_block
 from engine.errors import InvalidParameterError
 from engine.mission import MissionSpec, build_route
 from engine.navigation import flight_route
+from engine.turbulence import NoiseBank, fill_turbulence
 from engine.vehicle import VehicleParams
 
 __all__ = ["BatchResult", "simulate_batch", "work_plan"]
@@ -98,6 +101,56 @@ def work_plan(n_runs: int) -> list[tuple[Callable[..., None], int]]:
     elif left:
         tasks.append((fly_block, n_full * LANES))
     return tasks
+
+
+class _Tasks:
+    """The kernel calls of one batch (:func:`work_plan`), each flying its runs from views of
+    the batch's inputs and outputs, with its runs' turbulence made where it flies.
+
+    A task first fills its runs' turbulence (the seeded draws of a :class:`NoiseBank` and the
+    Dryden filter, both without the GIL) into a buffer of its thread, then flies them: while
+    one thread draws or filters, the others fly. The buffers, one per thread (LANES runs x the
+    longest turbulence), are reused from task to task instead of one array of every run's.
+    The kernel sees rows ``r0 ..`` of each array as its runs ``0 ..``, and writes its outputs
+    into the batch's rows and progress slots: the same numbers as one call over every run.
+    """
+
+    def __init__(self, runs: list[RunInputs], max_steps: NDArray[np.int64], flight: FlightConfig,
+                 out: NDArray[np.float64], summaries: NDArray[np.float64],
+                 shared: NDArray[np.float64], slot0: int, workers: int) -> None:  # fmt: skip
+        self.plans = [r.turb_plan for r in runs]
+        self.noise = NoiseBank(self.plans)
+        self.n_turb = max(r.turb_samples for r in runs)
+        self.stacks: tuple[NDArray[np.float64], ...] = (
+            np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
+            np.stack([r.gains for r in runs]), np.stack([r.wind_mean for r in runs]),
+            np.array([r.state0[L.S_PSI] for r in runs]), np.stack([r.accel for r in runs]),
+            np.stack([r.landing for r in runs]))  # fmt: skip
+        self.max_steps = max_steps
+        self.flight, self.out, self.summaries = flight, out, summaries
+        self.shared, self.slot0 = shared, slot0
+        self.lanes = min(LANES, len(runs))
+        self.buffers: queue.SimpleQueue[NDArray[np.float64]] = queue.SimpleQueue()
+        for _ in range(workers):
+            self.buffers.put(np.empty((0, 0, 3)))  # allocated by the first task that takes it
+
+    def fly(self, kernel: Callable[..., None], r0: int) -> None:
+        """Fly the runs of the task (``kernel``, ``r0``) of :func:`work_plan`."""
+        r1 = min(r0 + (LANES if kernel is fly_block else 1), len(self.plans))
+        turb = self.buffers.get()
+        try:
+            if turb.shape[0] < self.lanes:
+                turb = np.empty((self.lanes, self.n_turb, 3))
+            for j, r in enumerate(range(r0, r1)):
+                plan = self.plans[r]
+                fill_turbulence(plan, self.noise.take(plan), turb[j])
+            state0, vp, gains, wind_mean, yaw0, accel, landing = (a[r0:r1] for a in self.stacks)
+            kernel(run_arrays(state0, vp, gains, wind_mean, turb[: r1 - r0], yaw0, accel,
+                              landing, self.max_steps[r0:r1]), self.flight,
+                   outputs(self.out[r0:r1], self.summaries[r0:r1], self.shared,
+                           self.slot0 + r0), 0)  # fmt: skip
+        finally:
+            self.buffers.put(turb)
 
 
 def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
@@ -177,48 +230,37 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
         socs = np.asarray(initial_socs, dtype=np.float64)
     per_run = [options if initial_socs is None else replace(options, initial_soc=float(x))
                for x in socs]  # fmt: skip (SimOptions validates each SOC)
-    noise_cache: dict[tuple[int, ...], NDArray[np.float64]] = {}
     routes = [route] if cruise_speeds is None else [build_route(m) for m in missions]
-    runs = [
-        prepare_run(m, routes[min(i, len(routes) - 1)], v, w, o, off, noise_cache, scale)
+    runs = [  # the turbulence only planned: each task fills its runs' (_Tasks.fly)
+        prepare_run(m, routes[min(i, len(routes) - 1)], v, w, o, off, None, scale,
+                    draw_turbulence=False)
         for i, (m, scale, v, w, o, off) in enumerate(
             zip(missions, scales, vehicles, winds, per_run, offsets, strict=True))
-    ]
+    ]  # fmt: skip
     ctrl_every, out_every = step_periods(options)
     if shared is None:
         shared, shared_offset = np.zeros(n_runs + 1), 0
     if shared_offset < 0:
         raise InvalidParameterError("shared_offset", f"must be >= 0, got {shared_offset}")
     check_shared(shared, shared_offset + n_runs + 1)
-    n_turb = max(r.turb.shape[0] for r in runs)
-    turb = np.zeros((n_runs, n_turb, 3))
-    for i, r in enumerate(runs):  # a run without turbulence reads zeros: the mean wind alone
-        turb[i, : r.turb.shape[0]] = r.turb
-        turb[i, r.turb.shape[0] :] = r.turb[-1] if r.turb.shape[0] else 0.0
     max_steps = np.array([r.max_steps for r in runs], dtype=np.int64)
     rows = int(max_steps.max()) // out_every + 2
     out = np.full((n_runs, rows, L.NOUT), np.nan)
     summaries = np.zeros((n_runs, L.NY))
-    args = (
-        run_arrays(np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
-                   np.stack([r.gains for r in runs]), np.stack([r.wind_mean for r in runs]),
-                   turb, np.array([r.state0[L.S_PSI] for r in runs]),
-                   np.stack([r.accel for r in runs]), np.stack([r.landing for r in runs]),
-                   max_steps),
-        flight_config(route, mission.lookahead_m, mission.waypoint_radius_m,
-                      winds[0].turbulence_dt_s, options.dt_s, ctrl_every, out_every),
-        outputs(out, summaries, shared, 1 + shared_offset),
-    )  # fmt: skip
-    # Runs write disjoint rows of the outputs; the kernels release the GIL, so threads fly
-    # blocks and single runs at the same time, the blocks first (longest work first).
     tasks = work_plan(n_runs)
     workers = min(len(tasks), threads or os.cpu_count() or 1)
+    flights = _Tasks(runs, max_steps, flight_config(
+        route, mission.lookahead_m, mission.waypoint_radius_m, winds[0].turbulence_dt_s,
+        options.dt_s, ctrl_every, out_every), out, summaries, shared, 1 + shared_offset,
+        workers)  # fmt: skip
+    # Runs write disjoint rows of the outputs; the kernels release the GIL, so threads fly
+    # blocks and single runs at the same time, the blocks first (longest work first).
     if workers <= 1:
         for kernel, r0 in tasks:
-            kernel(*args, r0)
+            flights.fly(kernel, r0)
     else:
         with ThreadPoolExecutor(workers) as pool:
-            for done in [pool.submit(kernel, *args, r0) for kernel, r0 in tasks]:
+            for done in [pool.submit(flights.fly, kernel, r0) for kernel, r0 in tasks]:
                 done.result()
     n_rows = summaries[:, L.Y_N_OUT].astype(np.int64)
     for i in range(n_runs):

@@ -1,32 +1,61 @@
 """Seeded Dryden turbulence on a time grid, in NED (Eq. 25-31), for the flight kernel to
-interpolate."""
+interpolate.
+
+A run's turbulence is planned first (:func:`turbulence_plan`: the filters, the heading, how many
+samples: cheap) and drawn and filtered later (:func:`fill_turbulence`), straight into the array
+the kernel reads: a batch fills each block's runs in the thread that flies the block
+(``engine.batch``), where the seeded draws and the filter (both release the GIL) overlap the
+other threads' kernels. :func:`turbulence_ned` does both for one run.
+"""
 
 from __future__ import annotations
 
 import math
+import threading
+from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from engine.core import layout as L
-from engine.core.wind import body_to_ned, dryden_filters, dryden_scales, dryden_series
+from engine.core.wind import dryden_filters, dryden_ned, dryden_scales
 from engine.mission import MissionSpec
 from engine.wind import PAPER_TURBULENCE_SEEDS, WindSpec
 
-__all__ = ["PAPER_TURBULENCE_SEEDS", "turbulence_ned"]
+__all__ = [
+    "PAPER_TURBULENCE_SEEDS",
+    "NoiseBank",
+    "TurbulencePlan",
+    "cached_noise",
+    "fill_turbulence",
+    "turbulence_ned",
+    "turbulence_plan",
+]
+
+NoiseCache = dict[tuple[int, ...], NDArray[np.float64]]
 
 
-def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float64],
-                   duration_s: float,
-                   noise_cache: dict[tuple[int, ...], NDArray[np.float64]] | None = None,
-                   ) -> NDArray[np.float64]:  # fmt: skip
-    """Seeded Dryden turbulence in NED on the grid ``k * wind.turbulence_dt_s`` (m/s).
+@dataclass(frozen=True)
+class TurbulencePlan:
+    """What one run's turbulence is made of: its seeds, its discrete Dryden filters
+    (:func:`engine.core.wind.dryden_filters`), the wind's heading and the number of samples."""
 
-    The longitudinal component lies along the mean wind (north when there is none), the lateral
-    one 90° to its right, the vertical one down. Returns an empty array without turbulence.
-    """
+    seeds: tuple[int, int, int]
+    n: int
+    ad: NDArray[np.float64]
+    ld: NDArray[np.float64]
+    c: NDArray[np.float64]
+    l0: NDArray[np.float64]
+    cos_chi: float
+    sin_chi: float
+
+
+def turbulence_plan(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float64],
+                    duration_s: float) -> TurbulencePlan | None:  # fmt: skip
+    """The plan of the turbulence :func:`turbulence_ned` returns; None without turbulence."""
     if not wind.turbulence or wind.speed_m_s <= 0.0:
-        return np.zeros((0, 3))
+        return None
     altitude = wind.turbulence_altitude_m
     if altitude is None:
         altitude = float(-route[:, L.R_Z].min())
@@ -35,29 +64,95 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
         airspeed = max(wind.speed_m_s + mission.cruise_speed_m_s, 1.0)
     lengths, sigmas = dryden_scales(altitude, wind.speed_m_s)
     ad, ld, c, l0 = dryden_filters(lengths, sigmas, airspeed, wind.turbulence_dt_s)
-    n = math.ceil(duration_s / wind.turbulence_dt_s) + 2
-    noise = _noise(wind.seeds, n, noise_cache)
-    body = np.empty((n, 3))
-    dryden_series(ad, ld, c, l0, noise, body)
     chi = wind.from_azimuth_rad + math.pi  # the direction the wind blows towards
-    ned = np.empty_like(body)
-    body_to_ned(body, math.cos(chi), math.sin(chi), ned)
+    seeds = (int(wind.seeds[0]), int(wind.seeds[1]), int(wind.seeds[2]))
+    return TurbulencePlan(seeds=seeds, n=math.ceil(duration_s / wind.turbulence_dt_s) + 2,
+                          ad=ad, ld=ld, c=c, l0=l0, cos_chi=math.cos(chi),
+                          sin_chi=math.sin(chi))  # fmt: skip
+
+
+def fill_turbulence(plan: TurbulencePlan | None, noise: NDArray[np.float64] | None,
+                    out: NDArray[np.float64]) -> None:
+    """Write a run's turbulence into ``out`` (rows >= ``plan.n``, 3; C-contiguous): the plan's
+    samples, then its last sample repeated; zeros without turbulence (the mean wind alone).
+
+    ``noise``: at least ``plan.n + 1`` rows of the plan's seeds' white noise (:func:`draw_noise`).
+    """
+    if plan is None:
+        out[:] = 0.0
+        return
+    if noise is None:
+        raise ValueError("a turbulence plan needs its seeds' noise")
+    dryden_ned(plan.ad, plan.ld, plan.c, plan.l0, noise, plan.cos_chi, plan.sin_chi,
+               out[: plan.n])  # fmt: skip
+    out[plan.n :] = out[plan.n - 1]
+
+
+def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float64],
+                   duration_s: float, noise_cache: NoiseCache | None = None,
+                   ) -> NDArray[np.float64]:  # fmt: skip
+    """Seeded Dryden turbulence in NED on the grid ``k * wind.turbulence_dt_s`` (m/s).
+
+    The longitudinal component lies along the mean wind (north when there is none), the lateral
+    one 90° to its right, the vertical one down. Returns an empty array without turbulence.
+    """
+    plan = turbulence_plan(wind, mission, route, duration_s)
+    if plan is None:
+        return np.zeros((0, 3))
+    ned = np.empty((plan.n, 3))
+    fill_turbulence(plan, cached_noise(plan.seeds, plan.n, noise_cache), ned)
     return ned
 
 
-def _noise(seeds: tuple[int, int, int], n: int,
-           cache: dict[tuple[int, ...], NDArray[np.float64]] | None) -> NDArray[np.float64]:
+def draw_noise(seeds: tuple[int, int, int], n: int) -> NDArray[np.float64]:
+    """White noise of the three turbulence streams, shape (3, n + 1, 2): one
+    ``RandomState(seed)`` per stream, filled in order, so that a longer draw starts with the
+    numbers of a shorter one."""
+    return np.stack([np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in seeds])
+
+
+def cached_noise(seeds: tuple[int, int, int], n: int,
+                 cache: NoiseCache | None) -> NDArray[np.float64]:  # fmt: skip
     """White noise of the three turbulence streams, shape (3, >= n + 1, 2).
 
     ``cache`` (one batch's) keeps the longest draw per seed triple: the runs of a Monte-Carlo
-    batch share their seeds, and drawing is most of the cost of the turbulence. A longer draw
-    starts with the same numbers as a shorter one (one stream per seed, filled in order).
+    batch share their seeds, and drawing is most of the cost of the turbulence.
     """
     key = tuple(int(x) for x in seeds)
     noise = None if cache is None else cache.get(key)
     if noise is None or noise.shape[1] < n + 1:
-        noise = np.stack([np.random.RandomState(seed).standard_normal((n + 1, 2))
-                          for seed in seeds])  # fmt: skip
+        noise = draw_noise(seeds, n)
         if cache is not None:
             cache[key] = noise
     return noise
+
+
+class NoiseBank:
+    """The white noise of a batch's runs, for threads to share: each seed triple drawn once,
+    as long as its longest run needs, by the first thread that asks, and dropped once its last
+    run has taken it (:meth:`take`); the draws release the GIL, so they overlap other threads.
+    """
+
+    def __init__(self, plans: Iterable[TurbulencePlan | None]) -> None:
+        self._rows: dict[tuple[int, int, int], int] = {}
+        self._users: dict[tuple[int, int, int], int] = {}
+        for p in plans:
+            if p is not None:
+                self._rows[p.seeds] = max(self._rows.get(p.seeds, 0), p.n)
+                self._users[p.seeds] = self._users.get(p.seeds, 0) + 1
+        self._locks = {key: threading.Lock() for key in self._rows}
+        self._noise: dict[tuple[int, int, int], NDArray[np.float64]] = {}
+
+    def take(self, plan: TurbulencePlan | None) -> NDArray[np.float64] | None:
+        """The noise of ``plan``'s seeds (None for no plan); each run takes it once."""
+        if plan is None:
+            return None
+        key = plan.seeds
+        with self._locks[key]:
+            noise = self._noise.get(key)
+            if noise is None:
+                noise = self._noise[key] = draw_noise(key, self._rows[key])
+            self._users[key] -= 1
+            if self._users[key] == 0:
+                del self._noise[key]  # the array lives on while its last run reads it
+        return noise

@@ -5,7 +5,7 @@ A request reaches three groups of compiled entry points (``engine.core``):
 - ``block``: ``fly_block``, the 16-lane block kernel (batches, Monte-Carlo, sweeps, the point
   of no return);
 - ``single``: ``fly``, one run alone (every prediction, a batch's left-over runs), the
-  turbulence filter ``dryden_series``, and ``hover_power`` and ``hover_discharge`` (every
+  turbulence filter ``dryden_ned``, and ``hover_power`` and ``hover_discharge`` (every
   prediction's go / no-go, ``engine.feasibility``: the endurance kernels; they share the
   one-lane callees, so they compile with it);
 - ``open_loop``: ``open_loop_kernel`` (flight-log validation and calibration replay a logged

@@ -11,9 +11,11 @@ import pytest
 from engine.api import OFFSET_COLUMNS, SimOptions, WindSpec, simulate
 from engine.batch import simulate_batch
 from engine.core.loop import LANES
+from engine.core.wind import body_to_ned, dryden_filters, dryden_ned, dryden_scales, dryden_series
 from engine.errors import InvalidParameterError
 from engine.presets import M690A
 from engine.reference import LONG_SURVEY, SHORT_TRIANGLE
+from engine.turbulence import NoiseBank, draw_noise, turbulence_plan
 
 FAST = SimOptions(dt_s=0.01)
 
@@ -162,3 +164,67 @@ def test_work_plan_blocks_and_leftovers() -> None:
     ]
     assert shape(LANES + 9) == [("block", 0), ("block", LANES)]
     assert all(k in (fly, fly_block) for k, _ in work_plan(37))
+
+
+def test_each_run_of_blocks_over_threads_is_the_run_alone_whatever_its_turbulence() -> None:
+    """Each task fills its runs' turbulence where it flies them (engine.batch._Tasks): runs
+    with their own seeds, shared seeds, no turbulence, no wind, and a longer time limit (more
+    turbulence samples than the others: the rest of the buffer padded) in one block, on two
+    threads, are each the run flown alone, series and all."""
+    from dataclasses import replace
+
+    n = LANES + 3  # one block and three runs alone
+    rng = np.random.default_rng(5)
+    slow = M690A.with_changes(autopilot=replace(M690A.autopilot, max_climb_m_s=1.0))
+    vehicles = [slow if i in (4, LANES + 1) else M690A for i in range(n)]
+    winds = [WindSpec(speed_m_s=3.0 + rng.uniform(0.0, 4.0), from_azimuth_rad=rng.uniform(0, 6),
+                      turbulence=True, seeds=(7 + 3 * (i % 5), 8 + 3 * (i % 5), 9 + 3 * (i % 5)))
+             for i in range(n)]  # fmt: skip
+    winds[2] = WindSpec(speed_m_s=5.0)  # no turbulence, inside the block
+    winds[LANES] = WindSpec()  # no wind, alone
+    offsets = 0.05 * rng.standard_normal((n, len(OFFSET_COLUMNS)))
+    batch = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST,
+                           initial_offsets=offsets, threads=2)  # fmt: skip
+    assert batch.outcomes == ["completed"] * n
+    for i in range(n):
+        alone = simulate(SHORT_TRIANGLE.mission, vehicles[i], winds[i], FAST,
+                         initial_offset=offsets[i])  # fmt: skip
+        assert batch.energy_j[i] == alone.energy_j, i
+        np.testing.assert_array_equal(batch.result(i).series, alone.series)
+    assert len(set(batch.energy_j.tolist())) == n
+
+
+def test_dryden_ned_equals_the_filter_then_the_rotation() -> None:
+    """The one-pass kernel that fills the batch's turbulence is bit for bit the two it
+    replaced (``dryden_series`` then ``body_to_ned``), also written into a view."""
+    rng = np.random.default_rng(11)
+    for altitude, speed, airspeed, dt in ((30.0, 7.0, 12.0, 0.02), (2.0, 1.0, 1.0, 0.001),
+                                          (120.0, 15.0, 25.0, 0.5)):  # fmt: skip
+        ad, ld, c, l0 = dryden_filters(*dryden_scales(altitude, speed), airspeed, dt)
+        n = 5000
+        noise = rng.standard_normal((3, n + 1, 2))
+        chi = rng.uniform(0.0, 2.0 * np.pi)
+        body, want = np.empty((n, 3)), np.empty((n, 3))
+        dryden_series(ad, ld, c, l0, noise, body)
+        body_to_ned(body, np.cos(chi), np.sin(chi), want)
+        big = np.full((3, n + 7, 3), np.nan)
+        dryden_ned(ad, ld, c, l0, noise, np.cos(chi), np.sin(chi), big[1, :n])
+        np.testing.assert_array_equal(big[1, :n], want)
+        assert np.isnan(big[1, n:]).all() and np.isnan(big[0]).all() and np.isnan(big[2]).all()
+
+
+def test_noise_bank_draws_each_seed_triple_once_as_long_as_its_longest_run() -> None:
+    def plan(seeds: tuple[int, int, int], duration_s: float):
+        wind = WindSpec(speed_m_s=5.0, turbulence=True, seeds=seeds)
+        return turbulence_plan(wind, SHORT_TRIANGLE.mission, np.full((2, 8), -30.0), duration_s)
+
+    short, long, other = plan((1, 2, 3), 10.0), plan((1, 2, 3), 30.0), plan((4, 5, 6), 10.0)
+    bank = NoiseBank([short, None, long, other])
+    first = bank.take(short)
+    assert bank.take(None) is None
+    assert first.shape == (3, long.n + 1, 2)
+    np.testing.assert_array_equal(first, draw_noise((1, 2, 3), long.n))
+    # A shorter draw is the start of a longer one: the short run reads what it drew alone.
+    np.testing.assert_array_equal(first[:, : short.n + 1], draw_noise((1, 2, 3), short.n))
+    assert bank.take(long) is first  # drawn once
+    np.testing.assert_array_equal(bank.take(other), draw_noise((4, 5, 6), other.n))
