@@ -14,6 +14,13 @@ prints the issue 15 figures: ``mc100_dt1ms_s`` and ``mc100_fast_s`` (wall, the e
 process; named for 100 runs, flown with ``--runs``), ``ns_per_run_step`` (CPU time of the
 dt = 1 ms engine run per run-step and core: CPU seconds over all threads / run-steps flown,
 which moves less with other processes' load than the wall time) and ``load_average``.
+
+``--stages DT`` instead times the stages of one ``run_monte_carlo`` at step DT (2 threads): the
+stage functions wrapped (the kernels ``fly_block`` and ``fly``, ``prepare_run``, the turbulence,
+``simulate_batch``), each call's thread, wall interval and thread CPU time recorded; it prints
+what the main thread did before the first kernel started and after the last ended (serial:
+nothing else runs then), the per-stage totals by thread, and each thread's kernel calls in
+order (is the end balanced?). It works on an older engine too (``PYTHONPATH`` as above).
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import json
 import os
 import resource
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -127,6 +135,73 @@ def _print(figures: dict[str, object]) -> None:
             )
 
 
+def stage_profile(runs: int, dt_s: float, threads: int) -> dict[str, object]:
+    """Stage timings of one ``run_monte_carlo`` (see the module's docstring, ``--stages``)."""
+    import engine.api as api_mod
+    import engine.batch as batch_mod
+    import engine.montecarlo as mc_mod
+
+    rec: list[tuple[int, str, float, float, float]] = []
+
+    def wrap(owner: object, name: str, stage: str) -> None:
+        func = getattr(owner, name)
+
+        def timed(*args: object, **kwargs: object) -> object:
+            t0, c0 = time.perf_counter(), time.thread_time()
+            try:
+                return func(*args, **kwargs)
+            finally:
+                rec.append((threading.get_ident(), stage, t0, time.perf_counter(),
+                            time.thread_time() - c0))  # fmt: skip
+
+        setattr(owner, name, timed)
+
+    wrap(batch_mod, "fly_block", "kernel")
+    wrap(batch_mod, "fly", "kernel")
+    wrap(batch_mod, "prepare_run", "prepare_run")
+    wrap(mc_mod, "simulate_batch", "simulate_batch")
+    if hasattr(batch_mod, "fill_turbulence"):  # turbulence made in the tasks' threads
+        import engine.turbulence as turb_mod
+
+        wrap(batch_mod, "fill_turbulence", "turbulence filter")
+        wrap(turb_mod.NoiseBank, "take", "turbulence noise draws")
+    else:  # made in prepare_run, on the main thread
+        wrap(api_mod, "turbulence_ned", "turbulence draws and filter")
+    options = SimOptions(dt_s=dt_s)
+
+    def call(n: int) -> object:
+        return mc_mod.run_monte_carlo(SCENARIO.mission, M690A, SCENARIO.wind, options,
+                                      SCENARIO.spec(runs=n), threads=threads)  # fmt: skip
+
+    call(2)  # compile or load the kernels
+    rec.clear()
+    load_before = os.getloadavg()[0]
+    t0, c0 = time.perf_counter(), _cpu_s()
+    result = call(runs)
+    wall, cpu = time.perf_counter() - t0, _cpu_s() - c0
+    main = threading.get_ident()
+    kernels = [r for r in rec if r[1] == "kernel"]
+    first, last = min(r[2] for r in kernels), max(r[3] for r in kernels)
+    stages: dict[str, list[float]] = {}
+    for tid, stage, a, b, c in rec:
+        total = stages.setdefault(f"{stage} ({'main' if tid == main else 'workers'})", [0, 0, 0])
+        total[0] += 1
+        total[1] += b - a
+        total[2] += c
+    per_thread: dict[str, list[list[float]]] = {}
+    for tid, _stage, a, b, c in sorted(kernels, key=lambda r: r[2]):
+        per_thread.setdefault(str(tid), []).append([round(a - first, 3), round(b - first, 3),
+                                                    round(c, 3)])  # fmt: skip
+    return {"runs": runs, "dt_s": dt_s, "threads": threads, "wall_s": wall, "cpu_s": cpu,
+            "serial_before_first_kernel_s": first - t0, "kernels_first_to_last_s": last - first,
+            "serial_after_last_kernel_s": t0 + wall - last,
+            "stages": {k: {"calls": v[0], "wall_s": v[1], "thread_cpu_s": v[2]}
+                       for k, v in sorted(stages.items())},
+            "kernel_calls_per_thread": list(per_thread.values()),  # [start, end, cpu] each
+            "energy_mean_j": float(result.result("energy_j").mean()),  # type: ignore[attr-defined]
+            "load_before": load_before, "load_after": os.getloadavg()[0]}  # fmt: skip
+
+
 @pytest.mark.benchmark
 def test_bench_montecarlo() -> None:
     figures = measure(20, 2, full=False, service=False, service_full=False)
@@ -141,7 +216,11 @@ def main() -> None:
     parser.add_argument("--skip-service", action="store_true")
     parser.add_argument("--service-full", action="store_true", help="also dt = 1 ms via HTTP")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--stages", type=float, metavar="DT", help="time the stages at step DT")
     args = parser.parse_args()
+    if args.stages:
+        print(json.dumps(stage_profile(args.runs, args.stages, args.threads)))
+        return
     figures = measure(args.runs, args.threads, not args.skip_full, not args.skip_service,
                       args.service_full)  # fmt: skip
     if args.json:
