@@ -13,7 +13,8 @@ they move with the load, so the script prints the load average beside them. ``--
 prints the issue 15 figures: ``mc100_dt1ms_s`` and ``mc100_fast_s`` (wall, the engine in this
 process; named for 100 runs, flown with ``--runs``), ``ns_per_run_step`` (CPU time of the
 dt = 1 ms engine run per run-step and core: CPU seconds over all threads / run-steps flown,
-which moves less with other processes' load than the wall time) and ``load_average``.
+which moves less with other processes' load than the wall time) and ``load_average``, and
+``peak_rss_10ms_mib``, the process's peak resident memory after the dt = 10 ms run.
 
 ``--stages DT`` instead times the stages of one ``run_monte_carlo`` at step DT (2 threads): the
 stage functions wrapped (the kernels ``fly_block`` and ``fly``, ``prepare_run``, the turbulence,
@@ -101,6 +102,8 @@ def measure(runs: int, threads: int, full: bool, service: bool,
                                   "load_before": load_before}  # fmt: skip
     figures["engine_10ms"] = engine_run(runs, FAST_OPTIONS.dt_s, threads)
     figures["mc100_fast_s"] = figures["engine_10ms"]["wall_s"]
+    # Peak resident memory of this process so far (the warm-up and the 10 ms runs), MiB.
+    figures["peak_rss_10ms_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     if full:
         figures["engine_1ms"] = engine_run(runs, 0.001, threads)
         figures["mc100_dt1ms_s"] = figures["engine_1ms"]["wall_s"]
