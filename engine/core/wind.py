@@ -179,9 +179,9 @@ def dryden_ned(ad: np.ndarray, ld: np.ndarray, c: np.ndarray, l0: np.ndarray, no
     The same products and sums in the same order (bit for bit the two calls: a test checks),
     without the body-frame series in between: the three components' filters advance together,
     sample by sample, their states in scalars (registers), so that their three independent
-    recurrences overlap (1.2 ms -> 0.5 ms for 81 000 samples, the long survey's, measured), and
-    each sample is written once, to its row of ``out`` (n, 3) (which may be a view into a
-    larger array).
+    recurrences overlap (1.9 -> 0.7 ms for the long survey's 115 152 samples: ``python
+    tests/benchmarks/bench_montecarlo.py --turbulence``), and each sample is written once, to
+    its row of ``out`` (n, 3) (which may be a view into a larger array).
     """
     u0, u1 = _dryden_start(l0, noise, 0)  # longitudinal
     v0, v1 = _dryden_start(l0, noise, 1)  # lateral

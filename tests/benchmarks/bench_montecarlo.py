@@ -22,6 +22,8 @@ stage functions wrapped (the kernels ``fly_block`` and ``fly``, ``prepare_run``,
 what the main thread did before the first kernel started and after the last ended (serial:
 nothing else runs then), the per-stage totals by thread, and each thread's kernel calls in
 order (is the end balanced?). It works on an older engine too (``PYTHONPATH`` as above).
+``--turbulence`` times the Dryden filter of one long-survey run (the first run's plan): the
+one-pass ``dryden_ned`` against ``dryden_series`` then ``body_to_ned``, best of 30, thread CPU.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ import resource
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -205,6 +208,43 @@ def stage_profile(runs: int, dt_s: float, threads: int) -> dict[str, object]:
             "load_before": load_before, "load_after": os.getloadavg()[0]}  # fmt: skip
 
 
+def turbulence_filter_ms(reps: int = 30) -> dict[str, float]:
+    """Best thread CPU (ms) of the turbulence filter of the first long-survey run."""
+    import numpy as np
+
+    from engine.api import prepare_run
+    from engine.core.wind import body_to_ned, dryden_ned, dryden_series
+    from engine.navigation import flight_route
+    from engine.turbulence import draw_noise
+
+    route = flight_route(SCENARIO.mission, M690A)
+    plan = prepare_run(SCENARIO.mission, route, M690A, SCENARIO.wind, SimOptions(), None,
+                       draw_turbulence=False).turb_plan  # fmt: skip
+    assert plan is not None
+    noise = draw_noise(plan.seeds, plan.n)
+    body, old, new = np.empty((plan.n, 3)), np.empty((plan.n, 3)), np.empty((plan.n, 3))
+    f = (plan.ad, plan.ld, plan.c, plan.l0, noise)
+
+    def best(call: Callable[[], None]) -> float:
+        call()
+        times = []
+        for _ in range(reps):
+            c0 = time.thread_time()
+            call()
+            times.append(time.thread_time() - c0)
+        return min(times) * 1e3
+
+    def two_passes() -> None:
+        dryden_series(*f, body)
+        body_to_ned(body, plan.cos_chi, plan.sin_chi, old)
+
+    out = {"samples": plan.n, "series_then_rotation_ms": best(two_passes),
+           "dryden_ned_ms": best(lambda: dryden_ned(*f, plan.cos_chi, plan.sin_chi, new)),
+           "load_average": os.getloadavg()[0]}  # fmt: skip
+    assert np.array_equal(old, new)
+    return out
+
+
 @pytest.mark.benchmark
 def test_bench_montecarlo() -> None:
     figures = measure(20, 2, full=False, service=False, service_full=False)
@@ -220,7 +260,11 @@ def main() -> None:
     parser.add_argument("--service-full", action="store_true", help="also dt = 1 ms via HTTP")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--stages", type=float, metavar="DT", help="time the stages at step DT")
+    parser.add_argument("--turbulence", action="store_true", help="time the Dryden filter")
     args = parser.parse_args()
+    if args.turbulence:
+        print(json.dumps(turbulence_filter_ms()))
+        return
     if args.stages:
         print(json.dumps(stage_profile(args.runs, args.stages, args.threads)))
         return
