@@ -166,22 +166,22 @@ def test_work_plan_blocks_and_leftovers() -> None:
     assert all(k in (fly, fly_block) for k, _ in work_plan(37))
 
 
-def test_each_run_of_blocks_over_threads_is_the_run_alone_whatever_its_turbulence() -> None:
+@pytest.mark.parametrize("n", [LANES + 3, 10])  # a block and 3 runs alone; one padded block
+def test_each_run_of_blocks_over_threads_is_the_run_alone_whatever_its_turbulence(n: int) -> None:
     """Each task fills its runs' turbulence where it flies them (engine.batch._Tasks): runs
     with their own seeds, shared seeds, no turbulence, no wind, and a longer time limit (more
     turbulence samples than the others: the rest of the buffer padded) in one block, on two
     threads, are each the run flown alone, series and all."""
     from dataclasses import replace
 
-    n = LANES + 3  # one block and three runs alone
     rng = np.random.default_rng(5)
     slow = M690A.with_changes(autopilot=replace(M690A.autopilot, max_climb_m_s=1.0))
-    vehicles = [slow if i in (4, LANES + 1) else M690A for i in range(n)]
+    vehicles = [slow if i in (4, n - 2) else M690A for i in range(n)]
     winds = [WindSpec(speed_m_s=3.0 + rng.uniform(0.0, 4.0), from_azimuth_rad=rng.uniform(0, 6),
                       turbulence=True, seeds=(7 + 3 * (i % 5), 8 + 3 * (i % 5), 9 + 3 * (i % 5)))
              for i in range(n)]  # fmt: skip
     winds[2] = WindSpec(speed_m_s=5.0)  # no turbulence, inside the block
-    winds[LANES] = WindSpec()  # no wind, alone
+    winds[n - 3] = WindSpec()  # no wind
     offsets = 0.05 * rng.standard_normal((n, len(OFFSET_COLUMNS)))
     batch = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST,
                            initial_offsets=offsets, threads=2)  # fmt: skip
