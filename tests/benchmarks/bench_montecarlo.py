@@ -13,7 +13,17 @@ they move with the load, so the script prints the load average beside them. ``--
 prints the issue 15 figures: ``mc100_dt1ms_s`` and ``mc100_fast_s`` (wall, the engine in this
 process; named for 100 runs, flown with ``--runs``), ``ns_per_run_step`` (CPU time of the
 dt = 1 ms engine run per run-step and core: CPU seconds over all threads / run-steps flown,
-which moves less with other processes' load than the wall time) and ``load_average``.
+which moves less with other processes' load than the wall time) and ``load_average``, and
+``peak_rss_10ms_mib``, the process's peak resident memory after the dt = 10 ms run.
+
+``--stages DT`` instead times the stages of one ``run_monte_carlo`` at step DT (2 threads): the
+stage functions wrapped (the kernels ``fly_block`` and ``fly``, ``prepare_run``, the turbulence,
+``simulate_batch``), each call's thread, wall interval and thread CPU time recorded; it prints
+what the main thread did before the first kernel started and after the last ended (serial:
+nothing else runs then), the per-stage totals by thread, and each thread's kernel calls in
+order (is the end balanced?). It works on an older engine too (``PYTHONPATH`` as above).
+``--turbulence`` times the Dryden filter of one long-survey run (the first run's plan): the
+one-pass ``dryden_ned`` against ``dryden_series`` then ``body_to_ned``, best of 30, thread CPU.
 """
 
 from __future__ import annotations
@@ -23,7 +33,9 @@ import json
 import os
 import resource
 import tempfile
+import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -93,6 +105,8 @@ def measure(runs: int, threads: int, full: bool, service: bool,
                                   "load_before": load_before}  # fmt: skip
     figures["engine_10ms"] = engine_run(runs, FAST_OPTIONS.dt_s, threads)
     figures["mc100_fast_s"] = figures["engine_10ms"]["wall_s"]
+    # Peak resident memory of this process so far (the warm-up and the 10 ms runs), MiB.
+    figures["peak_rss_10ms_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     if full:
         figures["engine_1ms"] = engine_run(runs, 0.001, threads)
         figures["mc100_dt1ms_s"] = figures["engine_1ms"]["wall_s"]
@@ -127,6 +141,110 @@ def _print(figures: dict[str, object]) -> None:
             )
 
 
+def stage_profile(runs: int, dt_s: float, threads: int) -> dict[str, object]:
+    """Stage timings of one ``run_monte_carlo`` (see the module's docstring, ``--stages``)."""
+    import engine.api as api_mod
+    import engine.batch as batch_mod
+    import engine.montecarlo as mc_mod
+
+    rec: list[tuple[int, str, float, float, float]] = []
+
+    def wrap(owner: object, name: str, stage: str) -> None:
+        func = getattr(owner, name)
+
+        def timed(*args: object, **kwargs: object) -> object:
+            t0, c0 = time.perf_counter(), time.thread_time()
+            try:
+                return func(*args, **kwargs)
+            finally:
+                rec.append((threading.get_ident(), stage, t0, time.perf_counter(),
+                            time.thread_time() - c0))  # fmt: skip
+
+        setattr(owner, name, timed)
+
+    wrap(batch_mod, "fly_block", "kernel")
+    wrap(batch_mod, "fly", "kernel")
+    wrap(batch_mod, "prepare_run", "prepare_run")
+    wrap(mc_mod, "simulate_batch", "simulate_batch")
+    if hasattr(batch_mod, "fill_turbulence"):  # turbulence made in the tasks' threads
+        import engine.turbulence as turb_mod
+
+        wrap(batch_mod, "fill_turbulence", "turbulence filter")
+        wrap(turb_mod.NoiseBank, "take", "turbulence noise draws")
+    else:  # made in prepare_run, on the main thread
+        wrap(api_mod, "turbulence_ned", "turbulence draws and filter")
+    options = SimOptions(dt_s=dt_s)
+
+    def call(n: int) -> object:
+        return mc_mod.run_monte_carlo(SCENARIO.mission, M690A, SCENARIO.wind, options,
+                                      SCENARIO.spec(runs=n), threads=threads)  # fmt: skip
+
+    call(2)  # compile or load the kernels
+    rec.clear()
+    load_before = os.getloadavg()[0]
+    t0, c0 = time.perf_counter(), _cpu_s()
+    result = call(runs)
+    wall, cpu = time.perf_counter() - t0, _cpu_s() - c0
+    main = threading.get_ident()
+    kernels = [r for r in rec if r[1] == "kernel"]
+    first, last = min(r[2] for r in kernels), max(r[3] for r in kernels)
+    stages: dict[str, list[float]] = {}
+    for tid, stage, a, b, c in rec:
+        total = stages.setdefault(f"{stage} ({'main' if tid == main else 'workers'})", [0, 0, 0])
+        total[0] += 1
+        total[1] += b - a
+        total[2] += c
+    per_thread: dict[str, list[list[float]]] = {}
+    for tid, _stage, a, b, c in sorted(kernels, key=lambda r: r[2]):
+        per_thread.setdefault(str(tid), []).append([round(a - first, 3), round(b - first, 3),
+                                                    round(c, 3)])  # fmt: skip
+    return {"runs": runs, "dt_s": dt_s, "threads": threads, "wall_s": wall, "cpu_s": cpu,
+            "serial_before_first_kernel_s": first - t0, "kernels_first_to_last_s": last - first,
+            "serial_after_last_kernel_s": t0 + wall - last,
+            "stages": {k: {"calls": v[0], "wall_s": v[1], "thread_cpu_s": v[2]}
+                       for k, v in sorted(stages.items())},
+            "kernel_calls_per_thread": list(per_thread.values()),  # [start, end, cpu] each
+            "energy_mean_j": float(result.result("energy_j").mean()),  # type: ignore[attr-defined]
+            "load_before": load_before, "load_after": os.getloadavg()[0]}  # fmt: skip
+
+
+def turbulence_filter_ms(reps: int = 30) -> dict[str, float]:
+    """Best thread CPU (ms) of the turbulence filter of the first long-survey run."""
+    import numpy as np
+
+    from engine.api import prepare_run
+    from engine.core.wind import body_to_ned, dryden_ned, dryden_series
+    from engine.navigation import flight_route
+    from engine.turbulence import draw_noise
+
+    route = flight_route(SCENARIO.mission, M690A)
+    plan = prepare_run(SCENARIO.mission, route, M690A, SCENARIO.wind, SimOptions(), None,
+                       draw_turbulence=False).turb_plan  # fmt: skip
+    assert plan is not None
+    noise = draw_noise(plan.seeds, plan.n)
+    body, old, new = np.empty((plan.n, 3)), np.empty((plan.n, 3)), np.empty((plan.n, 3))
+    f = (plan.ad, plan.ld, plan.c, plan.l0, noise)
+
+    def best(call: Callable[[], None]) -> float:
+        call()
+        times = []
+        for _ in range(reps):
+            c0 = time.thread_time()
+            call()
+            times.append(time.thread_time() - c0)
+        return min(times) * 1e3
+
+    def two_passes() -> None:
+        dryden_series(*f, body)
+        body_to_ned(body, plan.cos_chi, plan.sin_chi, old)
+
+    out = {"samples": plan.n, "series_then_rotation_ms": best(two_passes),
+           "dryden_ned_ms": best(lambda: dryden_ned(*f, plan.cos_chi, plan.sin_chi, new)),
+           "load_average": os.getloadavg()[0]}  # fmt: skip
+    assert np.array_equal(old, new)
+    return out
+
+
 @pytest.mark.benchmark
 def test_bench_montecarlo() -> None:
     figures = measure(20, 2, full=False, service=False, service_full=False)
@@ -141,7 +259,15 @@ def main() -> None:
     parser.add_argument("--skip-service", action="store_true")
     parser.add_argument("--service-full", action="store_true", help="also dt = 1 ms via HTTP")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--stages", type=float, metavar="DT", help="time the stages at step DT")
+    parser.add_argument("--turbulence", action="store_true", help="time the Dryden filter")
     args = parser.parse_args()
+    if args.turbulence:
+        print(json.dumps(turbulence_filter_ms()))
+        return
+    if args.stages:
+        print(json.dumps(stage_profile(args.runs, args.stages, args.threads)))
+        return
     figures = measure(args.runs, args.threads, not args.skip_full, not args.skip_service,
                       args.service_full)  # fmt: skip
     if args.json:
