@@ -271,7 +271,9 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     n_left = 0
     for c in range(W):
         n_left += 1 if active[c] else 0
-    n = 0
+    # The step count as int64 from the start: from ``n = 0`` numba's type inference first sees
+    # ``Literal[int](0)`` at the call of ``_finish`` and compiles it for that too (issue 15).
+    n = np.int64(0)
     while n_left > 0:
         t = n * dt_s
         i_turb, f_turb = _wind_index(t, turb_dt, turb.shape[1])
