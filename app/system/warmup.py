@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -36,7 +37,8 @@ import numpy as np
 
 from app.system.kernels import worker_report
 
-__all__ = ["GROUPS", "compile_groups", "compile_processes", "warm_all", "warm_group"]
+__all__ = ["GROUPS", "compile_groups", "compile_processes", "signature_counts", "summarize",
+           "warm_all", "warm_group"]
 
 
 def _block() -> None:
@@ -117,6 +119,23 @@ def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return {"compiled": n_compiled, "loaded": before, "shared": len(loads) - before,
             "full": before == 0 and n_compiled > 0,
             "processes": len({r["pid"] for r in reports})}  # fmt: skip
+
+
+def signature_counts(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The kernel function the warm-up compiled the most signatures of, and how many (over its
+    processes; a signature two processes compiled counts once): ``most_signatures`` and
+    ``most_signatures_kernel`` (``module.function``).
+
+    Each kernel should compile once per lane count (1 and ``engine.LANES``: 2). More means a
+    callee specialised on a literal argument (a channel index passed as a constant ``3`` is
+    typed ``Literal[int](3)``: one compile per value; issue 15), which a cold start pays for.
+    """
+    compiled: set[str] = set()
+    for r in reports:
+        compiled.update(r["compiled_keys"])
+    counts = Counter(key.split("(", 1)[0] for key in compiled)
+    name, most = counts.most_common(1)[0] if counts else ("", 0)
+    return {"most_signatures": most, "most_signatures_kernel": name}
 
 
 def compile_groups(pool: ProcessPoolExecutor,

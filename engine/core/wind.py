@@ -183,15 +183,18 @@ def dryden_ned(ad: np.ndarray, ld: np.ndarray, c: np.ndarray, l0: np.ndarray, no
     tests/benchmarks/bench_montecarlo.py --turbulence``), and each sample is written once, to
     its row of ``out`` (n, 3) (which may be a view into a larger array).
     """
-    u0, u1 = _dryden_start(l0, noise, 0)  # longitudinal
-    v0, v1 = _dryden_start(l0, noise, 1)  # lateral
-    w0, w1 = _dryden_start(l0, noise, 2)  # vertical
+    # The components' indices as int64: a literal 0, 1, 2 is typed Literal[int] and compiles
+    # each helper once per value (issue 15).
+    lon, lat, ver = np.int64(0), np.int64(1), np.int64(2)
+    u0, u1 = _dryden_start(l0, noise, lon)
+    v0, v1 = _dryden_start(l0, noise, lat)
+    w0, w1 = _dryden_start(l0, noise, ver)
     for k in range(out.shape[0]):
         bu = c[0, 0] * u0 + c[0, 1] * u1
         bv = c[1, 0] * v0 + c[1, 1] * v1
         out[k, 0] = cos_chi * bu - sin_chi * bv
         out[k, 1] = sin_chi * bu + cos_chi * bv
         out[k, 2] = c[2, 0] * w0 + c[2, 1] * w1
-        u0, u1 = _dryden_step(ad, ld, noise, 0, k, u0, u1)
-        v0, v1 = _dryden_step(ad, ld, noise, 1, k, v0, v1)
-        w0, w1 = _dryden_step(ad, ld, noise, 2, k, w0, w1)
+        u0, u1 = _dryden_step(ad, ld, noise, lon, k, u0, u1)
+        v0, v1 = _dryden_step(ad, ld, noise, lat, k, v0, v1)
+        w0, w1 = _dryden_step(ad, ld, noise, ver, k, w0, w1)

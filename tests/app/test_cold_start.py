@@ -135,6 +135,10 @@ def test_first_start_compiles_once_and_says_so(
     marker = json.loads(marker_file.read_text())
     assert marker["full"] is True and marker["loaded"] == 0, marker
     assert marker["compiled"] == int(total[1]) and marker["processes"] == n_compilers, marker
+    # Every kernel compiled once per lane count (1 and 16), none once per literal argument
+    # (issue 15: autopilot._slew had 8 signatures, _shape 6, loop._finish 4).
+    assert marker["most_signatures"] == 2, marker
+    assert f"at most 2 of one kernel, {marker['most_signatures_kernel']})" in log, log
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "warm")
     assert "loading compiled kernels" in log and "compiling kernels" not in log, log
