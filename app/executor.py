@@ -237,13 +237,12 @@ class LocalProcessExecutor:
             self._warming = None
             await asyncio.to_thread(self._kill, pool)
         compile_s = time.monotonic() - t0
-        total = warmup.summarize(reports) | warmup.signature_counts(reports)
+        total = warmup.summarize(reports) | {"specialised": warmup.specialised(reports)}
         await asyncio.to_thread(kernels.record_compile, state, compile_s, total)
         _log.info("kernels compiled in %.1f s by %d processes (%d kernel signatures compiled, "
-                  "%d loaded from an earlier cache, %d shared between them; at most %d of one "
-                  "kernel, %s)", compile_s, total["processes"], total["compiled"],
-                  total["loaded"], total["shared"], total["most_signatures"],
-                  total["most_signatures_kernel"])  # fmt: skip
+                  "%d loaded from an earlier cache, %d shared between them; more than 2 of %s)",
+                  compile_s, total["processes"], total["compiled"], total["loaded"],
+                  total["shared"], total["specialised"])  # fmt: skip
 
     async def _prepare_cache(self) -> kernels.CacheState | None:
         """Compile the kernels once if the cache is cold; None: no usable cache."""

@@ -132,13 +132,12 @@ def record_compile(state: CacheState, compile_s: float, report: dict[str, Any]) 
     ``compiled``, ``loaded`` from what the cache held before, ``shared`` between its processes,
     ``full`` (nothing loaded from before: ``compile_s`` measured a whole compile, which
     :func:`inspect_cache` may then give as the next estimate) and ``processes``; with
-    ``most_signatures`` and ``most_signatures_kernel`` (``warmup.signature_counts``) if given.
+    ``specialised``, the kernels compiled more than twice (``warmup.specialised``), if given.
     """
     body = {"compile_s": round(compile_s, 1), "compiled": report.get("compiled"),
             "loaded": report.get("loaded"), "shared": report.get("shared"),
             "full": report.get("full") is True, "processes": report.get("processes"),
-            "most_signatures": report.get("most_signatures"),
-            "most_signatures_kernel": report.get("most_signatures_kernel"),
+            "specialised": report.get("specialised"),
             "identity": _identity()}  # fmt: skip
     fd, tmp = tempfile.mkstemp(dir=state.folder, prefix=".marker-")
     try:

@@ -37,8 +37,8 @@ import numpy as np
 
 from app.system.kernels import worker_report
 
-__all__ = ["GROUPS", "compile_groups", "compile_processes", "signature_counts", "summarize",
-           "warm_all", "warm_group"]
+__all__ = ["GROUPS", "compile_groups", "compile_processes", "specialised",
+           "summarize", "warm_all", "warm_group"]
 
 
 def _block() -> None:
@@ -121,21 +121,21 @@ def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "processes": len({r["pid"] for r in reports})}  # fmt: skip
 
 
-def signature_counts(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The kernel function the warm-up compiled the most signatures of, and how many (over its
-    processes; a signature two processes compiled counts once): ``most_signatures`` and
-    ``most_signatures_kernel`` (``module.function``).
+def specialised(reports: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """The kernel functions (``module.function``) the warm-up compiled more than twice, and how
+    many signatures, over its processes (a signature two processes compiled counts once).
 
-    Each kernel should compile once per lane count (1 and ``engine.LANES``: 2). More means a
-    callee specialised on a literal argument (a channel index passed as a constant ``3`` is
-    typed ``Literal[int](3)``: one compile per value; issue 15), which a cold start pays for.
+    Each kernel compiles once per lane count (1 and ``engine.LANES``: 2) but for a callee
+    specialised on a literal argument (an index passed as a constant ``3`` is typed
+    ``Literal[int](3)``: one compile per value, issue 15): ``autopilot._slew`` (8) and
+    ``_shape`` (6) on purpose (docs/benchmarks.md: one shared compile of them flew a single
+    run ~4 % slower); any other is a cold start's compile paid for nothing.
     """
     compiled: set[str] = set()
     for r in reports:
         compiled.update(r["compiled_keys"])
     counts = Counter(key.split("(", 1)[0] for key in compiled)
-    name, most = counts.most_common(1)[0] if counts else ("", 0)
-    return {"most_signatures": most, "most_signatures_kernel": name}
+    return {name: n for name, n in sorted(counts.items()) if n > 2}
 
 
 def compile_groups(pool: ProcessPoolExecutor,

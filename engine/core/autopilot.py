@@ -205,16 +205,14 @@ def control(s: np.ndarray, vp: np.ndarray, p: np.ndarray, m: np.ndarray, dt_s: f
         phi_c = spsi * th_star + cpsi * ph_star
         # Attitude -> body rate -> u2, u3 (Eq. 37-40).
         e_phi, e_theta = phi_c - phi, theta_c - theta
-        p_c = _shape(pid(p, m, L.C_PHI, e_phi, dt_s, c, W), e_phi, m, L.LAST_P, acc_rp, dt_s,
+        p_c = _shape(pid(p, m, L.C_PHI, e_phi, dt_s, c, W), e_phi, m, 3, acc_rp, dt_s, c, W)
+        q_c = _shape(pid(p, m, L.C_THETA, e_theta, dt_s, c, W), e_theta, m, 4, acc_rp, dt_s,
                      c, W)  # fmt: skip
-        q_c = _shape(pid(p, m, L.C_THETA, e_theta, dt_s, c, W), e_theta, m, L.LAST_Q, acc_rp,
-                     dt_s, c, W)  # fmt: skip
         u2 = pid(p, m, L.C_P, p_c - s[L.S_P * W + c], dt_s, c, W)
         u3 = pid(p, m, L.C_Q, q_c - s[L.S_Q * W + c], dt_s, c, W)
         # Yaw -> yaw rate -> u4 (Eq. 41-42), the error wrapped to the short way round.
         yaw_err = wrap_pi(tpsi - psi)
-        r_c = _shape(pid(p, m, L.C_PSI, yaw_err, dt_s, c, W), yaw_err, m, L.LAST_R, acc_y, dt_s,
-                     c, W)  # fmt: skip
+        r_c = _shape(pid(p, m, L.C_PSI, yaw_err, dt_s, c, W), yaw_err, m, 5, acc_y, dt_s, c, W)
         u4 = pid(p, m, L.C_R, r_c - s[L.S_R * W + c], dt_s, c, W)
         # Altitude -> vertical speed (NED, down positive) -> u1 (Eq. 35-36).
         z_err = tz - z
@@ -222,7 +220,7 @@ def control(s: np.ndarray, vp: np.ndarray, p: np.ndarray, m: np.ndarray, dt_s: f
         # _shape with the feed-forward added between its stop limit and its slew.
         stop_z = math.sqrt(2.0 * acc_v * abs(z_err))
         w_c = min(max(w_c, -stop_z), stop_z) + p[(P_FF + 2) * W + c]
-        w_c = _slew(w_c, m, L.LAST_D, acc_v * dt_s, c, W)
+        w_c = _slew(w_c, m, 2, acc_v * dt_s, c, W)
         tiltcos = max(cphi * cth, 0.5)
         u1 = vp[L.V_OMEGA_HOVER * W + c] / math.sqrt(tiltcos)
         u1 *= math.sqrt(max(1.0 - p[(P_FF + 5) * W + c] * g_inv, 0.1))  # 1.0 without it

@@ -138,10 +138,3 @@ ST_COMPLETED, ST_DEPLETED, ST_DIVERGED, ST_TIME_LIMIT, ST_CANCELLED = 0, 1, 2, 3
 # at the cut-off, power beyond the pack's maximum, a non-finite state, roll or pitch beyond 80°,
 # the ground hit away from the landing point.
 RS_NONE, RS_SOC, RS_CUTOFF, RS_POWER, RS_NON_FINITE, RS_ATTITUDE, RS_GROUND = range(7)
-
-# The autopilot's last commands (``engine.core.autopilot``, rows ``M_LAST + LAST_*`` of its
-# memory): NED velocity north, east, down and body rates P, Q, R. A kernel passes these (and
-# ``C_*``, ``ST_*``, ``RS_*``) to its callees as attributes of this module, which numba types
-# as int64: a literal ``3`` in a call would be typed ``Literal[int](3)`` and compile the callee
-# once per value (issue 15: ``autopilot._slew`` had 8 signatures, ``_shape`` 6).
-LAST_N, LAST_E, LAST_D, LAST_P, LAST_Q, LAST_R = range(6)

@@ -136,9 +136,11 @@ def test_first_start_compiles_once_and_says_so(
     assert marker["full"] is True and marker["loaded"] == 0, marker
     assert marker["compiled"] == int(total[1]) and marker["processes"] == n_compilers, marker
     # Every kernel compiled once per lane count (1 and 16), none once per literal argument
-    # (issue 15: autopilot._slew had 8 signatures, _shape 6, loop._finish 4).
-    assert marker["most_signatures"] == 2, marker
-    assert f"at most 2 of one kernel, {marker['most_signatures_kernel']})" in log, log
+    # (issue 15: loop._finish had 4 signatures, wind._dryden_start and _dryden_step 3) but the
+    # two kept on purpose (warmup.signature_counts): autopilot._slew (8) and _shape (6).
+    kept = {"engine.core.autopilot._shape": 6, "engine.core.autopilot._slew": 8}
+    assert marker["specialised"] == kept, marker
+    assert f"shared between them; more than 2 of {kept})" in log, log
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "warm")
     assert "loading compiled kernels" in log and "compiling kernels" not in log, log
