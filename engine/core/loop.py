@@ -194,8 +194,9 @@ def _monitor(s: np.ndarray, ko: np.ndarray, vp: np.ndarray, mon: np.ndarray, t: 
 
 
 @njit
-def _finish(y: np.ndarray, status: int, reason: int, t: float, n_out: int, steps: int,
-            s: np.ndarray, mon: np.ndarray, c: int, W: int, leg: float) -> None:  # fmt: skip
+def _finish(y: np.ndarray, status: int, reason: int, t: float, n_out: int,
+            steps: int | np.int64, s: np.ndarray, mon: np.ndarray, c: int, W: int,
+            leg: float) -> None:  # fmt: skip
     """Write the summary ``y`` of the run lane ``c`` flew (``layout.Y_*``)."""
     y[L.Y_STATUS], y[L.Y_REASON] = status, reason
     y[L.Y_T_END], y[L.Y_N_OUT], y[L.Y_STEPS] = t, n_out, steps

@@ -156,15 +156,15 @@ def body_to_ned(body: np.ndarray, cos_chi: float, sin_chi: float, out: np.ndarra
 
 
 @njit
-def _dryden_start(l0: np.ndarray, noise: np.ndarray, i: int) -> tuple[float, float]:
+def _dryden_start(l0: np.ndarray, noise: np.ndarray, i: int | np.int64) -> tuple[float, float]:
     """Component ``i``'s stationary initial state (:func:`dryden_series`)."""
     return (l0[i, 0, 0] * noise[i, 0, 0],
             l0[i, 1, 0] * noise[i, 0, 0] + l0[i, 1, 1] * noise[i, 0, 1])  # fmt: skip
 
 
 @njit
-def _dryden_step(ad: np.ndarray, ld: np.ndarray, noise: np.ndarray, i: int, k: int, x0: float,
-                 x1: float) -> tuple[float, float]:  # fmt: skip
+def _dryden_step(ad: np.ndarray, ld: np.ndarray, noise: np.ndarray, i: int | np.int64, k: int,
+                 x0: float, x1: float) -> tuple[float, float]:  # fmt: skip
     """Component ``i``'s filter state after sample ``k`` (:func:`dryden_series`)."""
     n0, n1 = noise[i, k + 1, 0], noise[i, k + 1, 1]
     return (ad[i, 0, 0] * x0 + ad[i, 0, 1] * x1 + ld[i, 0, 0] * n0,
