@@ -8,7 +8,8 @@ sin and cos: Cody-Waite reduction by pi/2 (two-part constant), then the fdlibm k
 ``__kernel_sin``/``__kernel_cos`` on [-pi/4, pi/4] (error below 1 ulp there), and the quadrant
 chosen with selects. Accurate to a few ulp for |x| < 1e5 (the angles here are radians of
 attitude and heading). exp: for arguments in [-64, 0] only (the battery's exponential zone),
-Taylor series of x/256 to degree 12, then eight squarings (relative error about 1e-14).
+reduction by ln 2, Taylor series of the remainder to degree 12, and the power of two written
+into the exponent bits (relative error about 2e-16).
 
 fma(a, b, c): ``a * b + c`` rounded once, as ``llvm.fma.f64``, where the CPU numba compiles for
 has FMA (:data:`HAS_FMA`). Unlike LLVM's ``contract`` flag, which fuses multiply-adds where its
@@ -103,11 +104,52 @@ _INV_FACTORIAL = (1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 /
                   1.0 / 5040.0, 1.0 / 40320.0, 1.0 / 362880.0, 1.0 / 3628800.0,
                   1.0 / 39916800.0, 1.0 / 479001600.0)  # fmt: skip
 
+#: 1.5 * 2^52: adding it to a number of magnitude below 2^51 rounds it to an integer k (ties to
+#: even) and leaves k in the low bits of the sum's mantissa (two's complement, as the sum's
+#: bits are those of 1.5 * 2^52 plus k).
+_ROUND_MAGIC = 6755399441055744.0
+_LOG2_E = 1.4426950408889634074
+_LN2_HI = 6.93147180369123816490e-01  # ln 2, upper 32 bits (fdlibm's ln2_hi: k * it is exact)
+_LN2_LO = 1.90821492927058770002e-10  # ln 2 - _LN2_HI
+
+
+@intrinsic
+def _scale_by_magic(typingctx: Any, y: Any, t: Any) -> Any:
+    """``y * 2^k`` where ``t`` = :data:`_ROUND_MAGIC` + k, by integer arithmetic on the bits.
+
+    The low 12 bits of ``t``'s bit pattern are k modulo 2^12; shifted left by 52 they are k in
+    the exponent field, and an integer add of that to ``y``'s bits multiplies y by 2^k exactly
+    (no rounding) as long as the result stays a normal number. LLVM ``bitcast``, ``shl`` and
+    ``add`` on i64: vectorised to ``vpsllq``/``vpaddq`` (AVX2), no conversion instruction.
+    """
+    if not all(isinstance(x, types.Float) for x in (y, t)):
+        return None
+    sig = types.float64(types.float64, types.float64)
+
+    def lower(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> Any:
+        i64 = ir.IntType(64)
+        yv, tv = (context.cast(builder, v, ty, types.float64)
+                  for v, ty in zip(args, signature.args, strict=True))  # fmt: skip
+        exponent = builder.shl(builder.bitcast(tv, i64), ir.Constant(i64, 52))
+        bits = builder.add(builder.bitcast(yv, i64), exponent)
+        return builder.bitcast(bits, ir.DoubleType())
+
+    return sig, lower
+
 
 @njit
 def exp_neg(x: float) -> float:
-    """exp(x) for x in [-64, 0] (clamped to it): the battery model's exponential term."""
-    z = min(max(x, -64.0), 0.0) * (1.0 / 256.0)
+    """exp(x) for x in [-64, 0] (clamped to it): the battery model's exponential term.
+
+    x = k ln 2 + r with k = round(x / ln 2) and |r| <= ln2 / 2 (Cody-Waite, ln 2 in two parts);
+    e^r by its Taylor series to degree 12 (remainder below 2e-16 relative), then times 2^k
+    written into the exponent bits (:func:`_scale_by_magic`): no squarings, whose rounding
+    errors the old version (x / 256, then eight squarings) multiplied by 256.
+    """
+    xc = min(max(x, -64.0), 0.0)
+    t = fma(xc, _LOG2_E, _ROUND_MAGIC)  # _ROUND_MAGIC + k, rounded once
+    k = t - _ROUND_MAGIC  # exact
+    z = fma(-k, _LN2_LO, fma(-k, _LN2_HI, xc))
     # Estrin's scheme: a shorter dependency chain than Horner's on this critical path.
     f = _INV_FACTORIAL
     z2 = z * z
@@ -117,6 +159,4 @@ def exp_neg(x: float) -> float:
     p67, p89, p1011 = fma(f[7], z, f[6]), fma(f[9], z, f[8]), fma(f[11], z, f[10])
     y = fma(fma(p67, z2, p45), z4, fma(p23, z2, p01))
     y = fma(fma(f[12], z4, fma(p1011, z2, p89)), z8, y)
-    for _ in range(8):
-        y = y * y
-    return y
+    return _scale_by_magic(y, t)

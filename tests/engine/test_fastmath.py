@@ -14,7 +14,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from engine._jit import njit
-from engine.core.fastmath import HAS_FMA, _fma_llvm, _fma_plain, exp_neg, fma, sincos
+from engine.core.fastmath import (
+    _ROUND_MAGIC,
+    HAS_FMA,
+    _fma_llvm,
+    _fma_plain,
+    _scale_by_magic,
+    exp_neg,
+    fma,
+    sincos,
+)
 
 
 @settings(deadline=None, max_examples=300)
@@ -36,7 +45,10 @@ def test_sincos_at_the_quadrant_edges() -> None:
 def test_exp_neg_relative_error_over_its_range() -> None:
     xs = np.linspace(-64.0, 0.0, 20001)
     rel = max(abs(exp_neg(x) / math.exp(x) - 1.0) for x in xs)
-    assert rel < 2e-13
+    ulps = max(abs(exp_neg(x) - math.exp(x)) / math.ulp(math.exp(x)) for x in xs)
+    # Measured 4.4e-16 and 3 ulp (reduction by ln 2, 2^k from the bits); the earlier eight
+    # squarings of exp(x / 256) were ~1e-14 (they multiply the polynomial's error by 256).
+    assert rel < 1e-15 and ulps <= 4.0
     assert exp_neg(0.0) == 1.0
     assert exp_neg(5.0) == 1.0  # clamped to its range
     assert exp_neg(-1000.0) == exp_neg(-64.0)
@@ -105,3 +117,34 @@ def test_a_cpu_without_fma_gets_the_plain_multiply_add() -> None:
                           check=True, timeout=300)  # fmt: skip
     assert done.stdout.split() == ["False", "True", "0.0"]
     assert fma is (_fma_llvm if HAS_FMA else _fma_plain)
+
+
+@njit
+def _scale_jit(y: float, t: float) -> float:
+    return _scale_by_magic(y, t)
+
+
+@njit
+def _scale_lanes(y: np.ndarray, t: np.ndarray, out: np.ndarray) -> None:
+    for i in range(16):  # a literal trip count: vectorised (vpsllq / vpaddq on 4 lanes)
+        out[i] = _scale_by_magic(y[i], t[i])
+
+
+def test_scale_by_magic_is_ldexp_exactly() -> None:
+    rng = np.random.default_rng(15)
+    ys = rng.uniform(0.5, 2.0, 16 * 13)
+    ks = np.arange(-104, 104)  # exp_neg needs k in [-93, 0]; both signs checked
+    ts = ks + _ROUND_MAGIC
+    assert np.all(ts - _ROUND_MAGIC == ks)  # the magic sum holds k exactly
+    for y, k, t in zip(ys, ks, ts, strict=True):
+        assert _scale_jit(float(y), float(t)) == math.ldexp(float(y), int(k))
+    out = np.empty(16)
+    for start in range(0, ks.size, 16):
+        y, k, t = ys[start:start + 16], ks[start:start + 16], ts[start:start + 16]
+        _scale_lanes(y, t, out)
+        assert np.array_equal(out, np.ldexp(y, k))
+    # The rounding to k inside exp_neg: the fma rounds x * log2(e) + magic to the nearest integer.
+    assert _fma_jit(-2.0, 1.4426950408889634, _ROUND_MAGIC) - _ROUND_MAGIC == -3.0
+    assert _fma_jit(-3.4, 1.4426950408889634, _ROUND_MAGIC) - _ROUND_MAGIC == -5.0
+    assert _fma_jit(-3.2, 1.4426950408889634, _ROUND_MAGIC) - _ROUND_MAGIC == -5.0
+    assert _fma_jit(-0.3, 1.4426950408889634, _ROUND_MAGIC) - _ROUND_MAGIC == 0.0
