@@ -114,7 +114,7 @@ _LN2_LO = 1.90821492927058770002e-10  # ln 2 - _LN2_HI
 
 
 @intrinsic
-def _scale_by_magic(typingctx: Any, y: Any, t: Any) -> Any:
+def _scale_by_magic_llvm(typingctx: Any, y: Any, t: Any) -> Any:
     """``y * 2^k`` where ``t`` = :data:`_ROUND_MAGIC` + k, by integer arithmetic on the bits.
 
     The low 12 bits of ``t``'s bit pattern are k modulo 2^12; shifted left by 52 they are k in
@@ -137,13 +137,17 @@ def _scale_by_magic(typingctx: Any, y: Any, t: Any) -> Any:
     return sig, lower
 
 
+#: :func:`_scale_by_magic_llvm` as numba code calls it: ``_scale_by_magic(y, t)``.
+_scale_by_magic = cast(Callable[[float, float], float], _scale_by_magic_llvm)
+
+
 @njit
 def exp_neg(x: float) -> float:
     """exp(x) for x in [-64, 0] (clamped to it): the battery model's exponential term.
 
     x = k ln 2 + r with k = round(x / ln 2) and |r| <= ln2 / 2 (Cody-Waite, ln 2 in two parts);
     e^r by its Taylor series to degree 12 (remainder below 2e-16 relative), then times 2^k
-    written into the exponent bits (:func:`_scale_by_magic`): no squarings, whose rounding
+    written into the exponent bits (:func:`_scale_by_magic_llvm`): no squarings, whose rounding
     errors the old version (x / 256, then eight squarings) multiplied by 256.
     """
     xc = min(max(x, -64.0), 0.0)
