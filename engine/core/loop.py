@@ -194,8 +194,9 @@ def _monitor(s: np.ndarray, ko: np.ndarray, vp: np.ndarray, mon: np.ndarray, t: 
 
 
 @njit
-def _finish(y: np.ndarray, status: int, reason: int, t: float, n_out: int, steps: int,
-            s: np.ndarray, mon: np.ndarray, c: int, W: int, leg: float) -> None:  # fmt: skip
+def _finish(y: np.ndarray, status: int, reason: int, t: float, n_out: int,
+            steps: int | np.int64, s: np.ndarray, mon: np.ndarray, c: int, W: int,
+            leg: float) -> None:  # fmt: skip
     """Write the summary ``y`` of the run lane ``c`` flew (``layout.Y_*``)."""
     y[L.Y_STATUS], y[L.Y_REASON] = status, reason
     y[L.Y_T_END], y[L.Y_N_OUT], y[L.Y_STEPS] = t, n_out, steps
@@ -271,7 +272,9 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     n_left = 0
     for c in range(W):
         n_left += 1 if active[c] else 0
-    n = 0
+    # The step count as int64 from the start: from ``n = 0`` numba's type inference first sees
+    # ``Literal[int](0)`` at the call of ``_finish`` and compiles it for that too (issue 15).
+    n = np.int64(0)
     while n_left > 0:
         t = n * dt_s
         i_turb, f_turb = _wind_index(t, turb_dt, turb.shape[1])
