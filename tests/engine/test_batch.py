@@ -47,6 +47,16 @@ def test_each_batch_run_is_the_run_flown_alone() -> None:
     assert batch.energy_j[1] > batch.energy_j[0]
 
 
+def _assert_each_run_equals_it_flown_alone(batch, vehicles, winds, offsets) -> None:
+    """Each run of ``batch`` (the short triangle at the fast step) equals the same run flown
+    alone: energy and every series sample, bit for bit."""
+    for i in range(len(vehicles)):
+        alone = simulate(SHORT_TRIANGLE.mission, vehicles[i], winds[i], FAST,
+                         initial_offset=offsets[i])  # fmt: skip
+        assert batch.energy_j[i] == alone.energy_j, i
+        np.testing.assert_array_equal(batch.result(i).series, alone.series)
+
+
 def test_runs_flown_in_vectorised_blocks_equal_the_runs_alone() -> None:
     """From 16 runs on, runs fly 16 lanes side by side; a partial last block is padded."""
     rng = np.random.default_rng(7)
@@ -59,11 +69,7 @@ def test_runs_flown_in_vectorised_blocks_equal_the_runs_alone() -> None:
     offsets = 0.05 * rng.standard_normal((n, len(OFFSET_COLUMNS)))
     batch = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST, initial_offsets=offsets)
     assert batch.outcomes == ["completed"] * n
-    for i in range(n):
-        alone = simulate(SHORT_TRIANGLE.mission, vehicles[i], winds[i], FAST,
-                         initial_offset=offsets[i])  # fmt: skip
-        assert batch.energy_j[i] == alone.energy_j, i
-        np.testing.assert_array_equal(batch.result(i).series, alone.series)
+    _assert_each_run_equals_it_flown_alone(batch, vehicles, winds, offsets)
     assert len(set(batch.energy_j.tolist())) == n  # every lane flew its own run
 
 
@@ -186,11 +192,7 @@ def test_each_run_of_blocks_over_threads_is_the_run_alone_whatever_its_turbulenc
     batch = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST,
                            initial_offsets=offsets, threads=2)  # fmt: skip
     assert batch.outcomes == ["completed"] * n
-    for i in range(n):
-        alone = simulate(SHORT_TRIANGLE.mission, vehicles[i], winds[i], FAST,
-                         initial_offset=offsets[i])  # fmt: skip
-        assert batch.energy_j[i] == alone.energy_j, i
-        np.testing.assert_array_equal(batch.result(i).series, alone.series)
+    _assert_each_run_equals_it_flown_alone(batch, vehicles, winds, offsets)
     assert len(set(batch.energy_j.tolist())) == n
 
 
