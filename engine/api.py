@@ -24,7 +24,7 @@ from engine.options import FAST_OPTIONS, FLIGHT_TIME_CAP_S, SimOptions
 from engine.results import OUTCOMES, SERIES_COLUMNS, MissionResult, Outcome, result_of
 from engine.turbulence import (
     TurbulencePlan,
-    cached_noise,
+    draw_noise,
     fill_turbulence,
     turbulence_ned,
     turbulence_plan,
@@ -96,7 +96,6 @@ def step_periods(options: SimOptions) -> tuple[int, int]:
 
 def prepare_run(mission: MissionSpec, route: NDArray[np.float64], vehicle: VehicleParams,
              wind: WindSpec, options: SimOptions, initial_offset: NDArray[np.float64] | None,
-             noise_cache: dict[tuple[int, ...], NDArray[np.float64]] | None = None,
              speed_scale: float = 1.0, *, draw_turbulence: bool = True) -> RunInputs:  # fmt: skip
     """One run's kernel inputs; ``speed_scale`` multiplies the kernel's route speeds (the
     caller passes the mission and route the run flies, for its time limit and turbulence).
@@ -116,7 +115,7 @@ def prepare_run(mission: MissionSpec, route: NDArray[np.float64], vehicle: Vehic
     turb = np.zeros((0, 3))
     if plan is not None and draw_turbulence:
         turb = np.empty((plan.n, 3))
-        fill_turbulence(plan, cached_noise(plan.seeds, plan.n, noise_cache), turb)
+        fill_turbulence(plan, draw_noise(plan.seeds, plan.n), turb)
     return RunInputs(
         state0=state0,
         vp=vehicle.to_array(soc0=options.initial_soc,

@@ -232,7 +232,7 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
                for x in socs]  # fmt: skip (SimOptions validates each SOC)
     routes = [route] if cruise_speeds is None else [build_route(m) for m in missions]
     runs = [  # the turbulence only planned: each task fills its runs' (_Tasks.fly)
-        prepare_run(m, routes[min(i, len(routes) - 1)], v, w, o, off, None, scale,
+        prepare_run(m, routes[min(i, len(routes) - 1)], v, w, o, off, scale,
                     draw_turbulence=False)
         for i, (m, scale, v, w, o, off) in enumerate(
             zip(missions, scales, vehicles, winds, per_run, offsets, strict=True))
