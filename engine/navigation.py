@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from engine.mission import MissionSpec, build_route
+from engine.mission import LEG_RETURN, LEG_WAYPOINT, MissionSpec, build_route
 from engine.nav_legacy import plan_legacy
 from engine.nav_legs import SAMPLE_S, Leg, NavPlan, mission_legs, sampled_route, sources
 from engine.nav_legs import waypoint_times as _waypoint_times
@@ -51,6 +51,15 @@ __all__ = ["SAMPLE_S", "NavPlan", "flight_route", "plan_arducopter", "plan_legac
 
 #: Step (s) of the search for the moment a corner blend starts (ArduCopter checks at 400 Hz).
 _BLEND_STEP_S = 0.0025
+
+#: Length (s) of the rest that marks a stop without a delay in the sampled route: two rows
+#: at the waypoint, so that the kernel's stop rule (``engine.core.guidance.reference_clock``
+#: holds the reference at a rest until the vehicle is within WPNAV_RADIUS) applies. The
+#: firmware starts the next item in the loop in which the waypoint is reached
+#: (``ModeAuto::verify_nav_wp`` with no delay), so the rest stands for zero time: the kernel
+#: needs two distinct row times, and nothing after the rest is shifted by it (the next leg
+#: starts at the arrival; its S-curve moves ~1e-30 m in 1 us).
+REST_S = 1e-6
 
 
 def flight_route(mission: MissionSpec, vehicle: VehicleParams) -> NDArray[np.float64]:
@@ -87,6 +96,33 @@ def _blend_start(this: Leg, nxt: Leg, earliest: float, radius: float,
     return float(tau[hit[0]]) if hit.size else p.duration_s
 
 
+def _stop_arrivals(legs: list[Leg], starts: NDArray[np.float64],
+                   total: float) -> NDArray[np.float64]:  # fmt: skip
+    """Reference times at which the S-curve arrives at a stop without a delay that another
+    item follows: a waypoint (or an RTL point) that is not a fast waypoint, such as the last
+    NAV_WAYPOINT before a landing or a return. (A take-off is complete once its target
+    reaches the altitude, ``_AutoTakeoff::run``, with no radius: not a stop here; a landing
+    leg's end is the touch-down.)"""
+    out = [starts[i] + leg.profile.duration_s for i, leg in enumerate(legs[:-1])
+           if not leg.fast and leg.hold_s <= 0.0 and leg.kind in (LEG_WAYPOINT, LEG_RETURN)
+           and leg.length_m > 0.0]  # fmt: skip
+    return np.array([t for t in out if 0.0 < t < total - 2.0 * REST_S])
+
+
+def _with_rests(times: NDArray[np.float64],
+                arrivals: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The sample times with a rest of :data:`REST_S` at each arrival (grid samples inside
+    it, or within 1 ns of it, dropped) and the index of each rest's first row."""
+    if arrivals.size == 0:
+        return times, np.zeros(0, dtype=np.int64)
+    keep = np.ones(times.size, dtype=bool)
+    for t in arrivals:
+        keep &= (times < t - 1e-9) | (times > t + REST_S + 1e-9)
+    keep[0] = keep[-1] = True
+    out = np.sort(np.concatenate([times[keep], arrivals, arrivals + REST_S]))
+    return out, np.searchsorted(out, arrivals).astype(np.int64)
+
+
 def plan_arducopter(mission: MissionSpec, vehicle: VehicleParams) -> NavPlan:
     """The ArduCopter S-curve reference of ``mission`` (module docstring)."""
     ap = vehicle.autopilot
@@ -113,6 +149,7 @@ def plan_arducopter(mission: MissionSpec, vehicle: VehicleParams) -> NavPlan:
     total = float(max(starts[i] + legs[i].profile.duration_s for i in range(len(legs))))
     times = np.arange(0.0, total, SAMPLE_S)
     times = np.append(times[times < total - 1e-6], total)
+    times, rests = _with_rests(times, _stop_arrivals(legs, starts, total))
     pos = np.tile(legs[0].start, (times.size, 1))
     active = np.zeros(times.size, dtype=np.int64)
     holds = np.zeros(times.size)
@@ -128,6 +165,10 @@ def plan_arducopter(mission: MissionSpec, vehicle: VehicleParams) -> NavPlan:
             active[times > passes[i - 1] + legs[i - 1].hold_s + 1e-9] = i
         if leg.hold_s > 0.0:
             holds[np.searchsorted(times, passes[i] + leg.hold_s + 1e-9) - 1] = leg.hold_s
+    # A stop without a delay: the arrival row and the next at one point (the rest belongs
+    # to the leg that arrives, as a delay does).
+    pos[rests + 1] = pos[rests]
+    active[rests + 1] = active[rests]
     route = sampled_route(mission, legs, times, pos, active, holds)
     route[-1, :3] = pos[-1]
     return NavPlan(route=route, waypoint_times_s=_waypoint_times(mission, legs, passes),
