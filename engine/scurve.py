@@ -10,8 +10,10 @@ overlapping two legs (``engine.navigation``).
 
 This module is written from the profile's description in ``SCurve.cpp`` (segment layout:
 jerk pulse up, constant acceleration, jerk pulse down, constant speed, and the mirror image)
-and re-derives its integrals; on a leg too short to reach the speed, the peak speed is found
-by bisection so the profile fills the leg (ArduPilot solves the same family in closed form).
+and re-derives its integrals. A rest-to-rest leg is sized as ``SCurve::add_segments`` sizes
+it: the speed change from rest towards the speed is solved in closed form within half the
+leg (``SCurve::calculate_path``, :func:`speed_change`), so a leg too short to reach its speed
+reaches the highest speed that fills it.
 """
 
 from __future__ import annotations
@@ -22,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Profile", "accel_phase", "join_profile", "kinematic_limit", "leg_profile",
-           "snap_limit", "speed_change"]
+__all__ = ["Profile", "join_profile", "kinematic_limit", "leg_profile", "snap_limit",
+           "speed_change"]
 
 #: Segment kinds: constant jerk, raised-cosine rise of |jerk|, raised-cosine fall of |jerk|.
 K_CONST, K_INCR, K_DECR = 0, 1, 2
@@ -56,35 +58,6 @@ def kinematic_limit(horizontal_m: float, down_m: float, limit_xy: float, limit_u
     elif z > 1e-9:
         limit = min(limit, limit_down / z)
     return limit
-
-
-def accel_phase(dv: float, accel: float, jerk: float,
-                tj: float) -> tuple[float, float, float, float]:  # fmt: skip
-    """Peak jerk, pulse time ``tj``, constant-jerk time ``t2`` and constant-acceleration time
-    ``t4`` of a speed change of ``dv`` from rest-acceleration to rest-acceleration.
-
-    The acceleration ramps over ``2 tj + t2`` to ``A = Jm (tj + t2)`` and back, so the change
-    of speed is ``A (2 tj + t2 + t4)``; its duration is ``2 (2 tj + t2) + t4``. Where one
-    pulse would already overshoot the acceleration or the speed change, the pulse is
-    shortened at the same snap (peak jerk ``jerk tj' / tj``), as ``SCurve::calculate_path``
-    does.
-    """
-    if dv <= 0.0:
-        return 0.0, tj, 0.0, 0.0
-    if min(accel, dv / (2.0 * tj)) < jerk * tj:
-        short = min(tj, (dv * tj / (2.0 * jerk)) ** (1.0 / 3.0), math.sqrt(accel * tj / jerk))
-        jm = jerk * short / tj
-        return jm, short, 0.0, max(0.0, dv / (jm * short) - 2.0 * short)
-    u_max = accel / jerk  # tj + t2 at the acceleration limit
-    if accel * (u_max + tj) >= dv:  # jerk-limited: u (u + tj) = dv / Jm
-        u = 0.5 * (-tj + math.sqrt(tj * tj + 4.0 * dv / jerk))
-        return jerk, tj, u - tj, 0.0
-    return jerk, tj, u_max - tj, dv / accel - (u_max + tj)
-
-
-def _phase_time(dv: float, accel: float, jerk: float, tj: float) -> float:
-    _, tjs, t2, t4 = accel_phase(dv, accel, jerk, tj)
-    return 0.0 if dv <= 0.0 else 2.0 * (2.0 * tjs + t2) + t4
 
 
 @dataclass(frozen=True)
@@ -151,10 +124,6 @@ class _Builder:
         self.t += dur
         self.a, self.v, self.s = float(a[0]), float(v[0]), float(s[0])
 
-    def phase(self, dv: float, accel: float, jerk: float, tj: float, sign: float) -> None:
-        jm, tj, t2, t4 = accel_phase(dv, accel, jerk, tj)
-        self.pulses(jm, tj, t2, t4, sign)
-
     def pulses(self, jm: float, tj: float, t2: float, t4: float, sign: float) -> None:
         """A speed change (``sign`` +1 up, -1 down): jerk pulse, constant jerk ``t2``, pulse,
         constant acceleration ``t4``, and the mirror image (``SCurve::add_segments_jerk``,
@@ -169,28 +138,24 @@ class _Builder:
 def leg_profile(length_m: float, speed_m_s: float, accel_m_s2: float, jerk_m_s3: float,
                 snap_m_s4: float) -> Profile:  # fmt: skip
     """Rest-to-rest S-curve over ``length_m`` (along the leg's 3-D direction, with the limits
-    already resolved along it by :func:`kinematic_limit`)."""
-    tj = jerk_m_s3 * math.pi / (2.0 * snap_m_s4)
-    vp = speed_m_s
-    if length_m <= 0.0:
-        vp = 0.0
-    elif vp * _phase_time(vp, accel_m_s2, jerk_m_s3, tj) > length_m:
-        lo, hi = 0.0, vp  # distance of accel + decel = vp * phase_time(vp): increasing in vp
-        for _ in range(80):
-            mid = 0.5 * (lo + hi)
-            if mid * _phase_time(mid, accel_m_s2, jerk_m_s3, tj) > length_m:
-                hi = mid
-            else:
-                lo = mid
-        vp = lo
+    already resolved along it by :func:`kinematic_limit`), as ``SCurve::add_segments(L)``
+    builds it: the acceleration is the speed change from rest towards ``speed_m_s`` within
+    half the leg (``calculate_path(Sm, Jm, 0, Am, Vm, L / 2)``, :func:`speed_change`), the
+    constant speed fills the leg (``t15 = (L - 2 P) / V``, none where the change was cut by
+    the length: it then covers the half exactly), and the deceleration mirrors the
+    acceleration. A zero-length leg has no segments (the firmware leaves the track empty)."""
+    change = speed_change(0.0, speed_m_s, 0.5 * length_m, accel_m_s2, jerk_m_s3, snap_m_s4)
     b = _Builder()
-    b.phase(vp, accel_m_s2, jerk_m_s3, tj, 1.0)
+    b.pulses(*change, 1.0)
+    vp = _reached(0.0, *change)
+    if vp >= speed_m_s * (1.0 - 1e-9):
+        vp = speed_m_s  # the change reaches the speed (to rounding)
     b.v = vp
     accel_end = b.t
     cruise = 0.0 if vp <= 0.0 else max(0.0, (length_m - 2.0 * b.s) / vp)
     b.add(K_CONST, cruise, 0.0)
     decel_start = b.t
-    b.phase(vp, accel_m_s2, jerk_m_s3, tj, -1.0)
+    b.pulses(*change, -1.0)
     return _profile(b, length_m, vp, accel_end, decel_start)
 
 
@@ -265,15 +230,17 @@ def speed_change(v0: float, vm: float, length: float, accel: float, jerk: float,
             jm = am / tj
         if vm <= v0 + 2.0 * am * tj or length <= 4.0 * v0 * tj + 4.0 * am * tj * tj:
             return jm, tj, 0.0, 0.0
+        ramp = 2.0 * tj
     else:
-        ramp = tj + am / jm
+        u = am / jm  # tj + t2 at WPNAV_ACCEL
+        ramp = tj + u
         if vm < v0 + am * ramp or length < 2.0 * v0 * ramp + am * ramp * ramp:
-            a_speed = 0.5 * jm * (-tj + math.sqrt(tj * tj + 4.0 * (vm - v0) / jm))
-            a_length = jm * (_ramp_cubic(v0, jm, tj, length) - tj)
-            am = min(am, a_speed, a_length)
-            return jm, tj, max(am / jm - tj, 0.0), 0.0
-        t2 = am / jm - tj
-    ramp = 2.0 * tj + t2
+            # A lowered, no constant acceleration: A / J = u from A^2 / J + A tj = vm - v0,
+            # i.e. u (u + tj) = (vm - v0) / J, or from the length's cubic, whichever is less.
+            u_speed = 0.5 * (-tj + math.sqrt(tj * tj + 4.0 * (vm - v0) / jm))
+            u_length = _ramp_cubic(v0, jm, tj, length) - tj
+            return jm, tj, max(min(u, u_speed, u_length) - tj, 0.0), 0.0
+        t2 = u - tj
     t4_speed = (vm - v0) / am - ramp
     half_b = v0 + 1.5 * am * ramp
     c = 2.0 * ramp * v0 + am * ramp * ramp - length
@@ -303,14 +270,13 @@ def join_profile(length_m: float, speed_m_s: float, accel_m_s2: float, jerk_m_s3
     if length_m <= 0.0 or (v_in <= 0.0 and v_out <= 0.0):
         return base
     half = 0.5 * length_m
-    tj = jerk_m_s3 * math.pi / (2.0 * snap_m_s4)
     b = _Builder()
     if v_in > 0.0:
         b.v = min(v_in, base.speed_m_s)
         b.pulses(*speed_change(b.v, base.speed_m_s, half, accel_m_s2, jerk_m_s3, snap_m_s4),
                  1.0)  # fmt: skip
-    else:
-        b.phase(base.speed_m_s, accel_m_s2, jerk_m_s3, tj, 1.0)
+    else:  # the rest-to-rest acceleration
+        b.pulses(*speed_change(0.0, speed_m_s, half, accel_m_s2, jerk_m_s3, snap_m_s4), 1.0)
         b.v = base.speed_m_s
     accel_end, v_c = b.t, b.v
     down = _Builder()  # the deceleration, built apart for its length
@@ -332,8 +298,8 @@ def join_profile(length_m: float, speed_m_s: float, accel_m_s2: float, jerk_m_s3
                     hi = mid
             change = speed_change(hi, v_c, half, accel_m_s2, jerk_m_s3, snap_m_s4)
         down.pulses(*change, -1.0)
-    else:
-        down.phase(v_c, accel_m_s2, jerk_m_s3, tj, -1.0)
+    else:  # from rest to v_c over the other half, mirrored (set_origin_speed_max)
+        down.pulses(*speed_change(0.0, v_c, half, accel_m_s2, jerk_m_s3, snap_m_s4), -1.0)
     cruise = 0.0 if v_c <= 0.0 else max(0.0, (length_m - b.s - down.s) / v_c)
     b.add(K_CONST, cruise, 0.0)
     decel_start = b.t
