@@ -8,7 +8,9 @@ Prints flight time, energy, final SOC, flown distance and waypoint passes of eac
 ``--sensitivity`` the planned durations under changes, ``--stop`` the overshoot at a stop with
 the track scaler and the acceleration feed-forward on and off, ``--speed`` the wall time of
 the long survey at dt 1 ms, ``--radius`` the stop rule (a delay starts once the vehicle is
-within WPNAV_RADIUS) with a vehicle that keeps up and a sluggish one.
+within WPNAV_RADIUS) with a vehicle that keeps up and a sluggish one; ``--arducopter`` only
+the ArduCopter 4.x rows (run it with another checkout's engine first on the path, as
+``tests/benchmarks/ab_bits.py`` says, for that checkout's figures).
 """
 
 from __future__ import annotations
@@ -129,9 +131,33 @@ def radius() -> None:
               f"flight {r.flight_time_s:.2f} s (plan {plan.duration_s:.2f} s)")  # fmt: skip
 
 
+def radius_landing() -> None:
+    """The stop rule at the last waypoint before a landing, no delay (the mission of
+    test_a_sluggish_vehicle_is_within_the_radius_when_the_landing_starts, dt 5 ms): where
+    the vehicle is when the S-curve arrives and when the descent starts."""
+    mission = MissionSpec(np.array([[0, 0, -10.0], [60, 0, -10], [60, 30, -10]]),
+                          takeoff=False, return_to_start=False, land=True)  # fmt: skip
+    for name, changes in (("M690A", {}), ("rate loops 2 rad/s", {"rate_bandwidth_rad_s": 2.0})):
+        v = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation="arducopter",
+                                                 **changes))  # fmt: skip
+        plan = plan_arducopter(mission, v)
+        r = simulate(mission, v, options=SimOptions(dt_s=0.005))
+        t, row = r.column("time_s"), plan.route[r.column("leg").astype(int)]
+        xyz = np.column_stack([r.column("x_m"), r.column("y_m"), r.column("z_m")])
+        dist = np.linalg.norm(xyz - np.array([60.0, 30.0, -10.0]), axis=1)
+        i_arr = int(np.flatnonzero(row[:, 7] > plan.waypoint_times_s[2])[0])
+        i_go = int(np.flatnonzero(row[:, 5] == 3)[0])  # LEG_LAND
+        print(f"{name}, stop before the landing: S-curve there at {t[i_arr]:.1f} s with the "
+              f"vehicle {dist[i_arr]:.2f} m away, descent from {t[i_go]:.1f} s "
+              f"({t[i_go] - t[i_arr]:.1f} s later) {dist[i_go]:.2f} m away, flight "
+              f"{r.flight_time_s:.2f} s (plan {plan.duration_s:.2f} s), energy "
+              f"{r.energy_j / 1e3:.2f} kJ")  # fmt: skip
+
+
 def main() -> None:
     if "--radius" in sys.argv:
         radius()
+        radius_landing()
         return
     if "--sensitivity" in sys.argv:
         sensitivity()
@@ -170,6 +196,8 @@ def main() -> None:
         ("px4", px4),
     )
     for name, v in runs:
+        if "--arducopter" in sys.argv and not name.startswith("arducopter"):
+            continue
         t = time.time()
         r = simulate(LONG_SURVEY.mission, v, LONG_SURVEY.wind)
         s = r.summary()
