@@ -109,25 +109,17 @@ def test_a_sluggish_vehicle_is_within_the_radius_when_the_landing_starts() -> No
     assert xyz[i_go, 2] == pytest.approx(-10.0, abs=0.6)  # still at the waypoint's height
 
 
-#: SHA-256 of the flown series (``simulate(..., options=SimOptions(dt_s=0.01)).series``) of
-#: two missions without a stop that changed (a delay; a corner flown through and the end),
-#: measured on main 546ad50 before the zero-time rests (tests/benchmarks/bench_navigation_bits.py
-#: compares the routes of all models). They pin the kernel's bits too: a kernel change that
-#: moves them must re-measure them.
-MAIN_SERIES_SHA256 = {
-    "delay": "d3b984fc389aa8cbe080f5e1948e038e88282a8256e8b2af467c535d610b99f9",
-    "corner": "035364bd13242a2f22c023c10c982d0013ff72a9b87d434f103852615a51c6fe",
-}
-
-
-@pytest.mark.parametrize("name", sorted(MAIN_SERIES_SHA256))
-def test_where_no_stop_changed_the_series_is_mains(name: str) -> None:
-    """A vehicle that keeps up, on missions whose stops have a delay or end the mission:
-    the same series as before, bit for bit."""
-    import hashlib
+@pytest.mark.parametrize("name", ["corner", "delay"])
+def test_where_no_stop_changed_the_route_is_the_one_without_rests(
+        name: str, monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
+    """Missions whose stops have a delay or end the mission: the same route, bit for bit, as
+    with the zero-time rests taken out, so the kernel flies the same series as before them.
+    (A pinned hash of the flown series would also pin the kernel's bits and the CPU's FMA.)"""
+    import engine.navigation as nav
 
     three = np.array([[0, 0, -10.0], [40, 0, -10], [40, 40, -10]])
     hold = np.array([0.0, 6.0, 0.0]) if name == "delay" else None
     mission = MissionSpec(three, hold_s=hold, return_to_start=False, land=False)
-    r = simulate(mission, _vehicle(), options=SimOptions(dt_s=0.01))
-    assert hashlib.sha256(r.series.tobytes()).hexdigest() == MAIN_SERIES_SHA256[name]
+    route = plan_arducopter(mission, _vehicle()).route
+    monkeypatch.setattr(nav, "_stop_arrivals", lambda *a: np.zeros(0))
+    assert np.array_equal(route, plan_arducopter(mission, _vehicle()).route)
