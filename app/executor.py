@@ -145,11 +145,15 @@ class LocalProcessExecutor:
         Run :func:`app.worker.warm_up` as each worker's initializer.
 
     Kernels are compiled once, not once per worker: at :meth:`start`, when the numba cache is
-    cold (:func:`app.system.kernels.inspect_cache`), one process per CPU compiles them into the
-    cache first, the kernel groups (:mod:`app.system.warmup`) shared out among them, then the
-    workers start and load them (about a second each). The log says which (``compiling kernels
-    in N processes (first start; about N s)``, a line per group, or ``loading compiled
-    kernels``) and then ``workers ready in X s``; :attr:`phase` tells ``/ready`` meanwhile.
+    cold (:func:`app.system.kernels.inspect_cache`), one process per CPU (at most one per
+    worker) compiles them into the cache, the kernel groups (:mod:`app.system.warmup`) shared
+    out among them; those processes are the pool's first workers: each then loads the groups
+    it did not compile (its dispatchers hold what it compiled), and a further worker starts and
+    loads them all (about a second). On a warm cache every worker loads them as it starts. The
+    log says which (``compiling kernels in N processes (first start; about N s)``, a line per
+    group, or ``loading compiled kernels``), a line per worker (what it loaded and compiled,
+    when it started, had its imports and was warm), then ``workers ready in X s``;
+    :attr:`phase` tells ``/ready`` meanwhile.
     """
 
     kind = "process"
@@ -166,6 +170,8 @@ class LocalProcessExecutor:
         self._warming: ProcessPoolExecutor | None = None
         self.phase: str | None = STARTING
         self.phase_detail: str | None = "starting worker processes"
+        #: Each worker's report when it was last found warm (:func:`app.worker.warm_report`).
+        self.reports: list[dict[str, Any]] = []
 
     @property
     def capacity(self) -> int:
@@ -196,46 +202,55 @@ class LocalProcessExecutor:
                                    initargs=(os.getpid(), warm))  # fmt: skip
 
     async def _fill(self, pool: ProcessPoolExecutor) -> list[dict[str, Any]]:
-        """Start every worker and wait until each one is warm; their :func:`worker_report`.
+        """Start every worker and wait until each one is warm; their reports.
 
         A spawned pool starts a worker per submission while none is idle, so the first round
         of pings starts them all; a ping goes to whichever worker is free, so it pings again
-        until every worker has answered (each answers once its initializer has warmed it).
+        until every worker has answered. The ping warms a worker that is not yet warm
+        (:func:`app.worker.warm_report`: a compile process reused as a worker loads the groups
+        it did not compile; a worker whose initializer warmed it only answers).
         """
         loop = asyncio.get_running_loop()
+        ping = worker.warm_report if self._warm_up else kernels.worker_report
         seen: dict[int, dict[str, Any]] = {}
         while True:
-            reports = await asyncio.gather(*[loop.run_in_executor(pool, kernels.worker_report)
+            reports = await asyncio.gather(*[loop.run_in_executor(pool, ping)
                                              for _ in range(self.capacity)])  # fmt: skip
             seen.update((r["pid"], r) for r in reports)
             if len(seen) >= self.capacity:
                 return list(seen.values())
             await asyncio.sleep(0.05)
 
-    async def _compile_once(self, state: kernels.CacheState) -> None:
-        """Compile every kernel group (:mod:`app.system.warmup`) into the cold cache, in one
-        process per CPU at once, then end those processes."""
-        n = warmup.compile_processes()
+    async def _compile_once(
+        self, state: kernels.CacheState
+    ) -> tuple[ProcessPoolExecutor, dict[int, int]]:
+        """Compile every kernel group (:mod:`app.system.warmup`) into the cold cache in the
+        pool that then serves as the workers: one process per CPU (at most one per worker) at
+        once. Returns the pool and the signatures each of its processes compiled."""
+        n = warmup.compile_processes(min(len(warmup.GROUPS), self.capacity))
         self.phase = COMPILING
         self.phase_detail = (f"compiling kernels in {n} process{'es' if n > 1 else ''} (first "
                              f"start; about {state.estimate_s:.0f} s)")  # fmt: skip
-        _log.info("%s; the workers then load them from %s", self.phase_detail, state.folder)
+        _log.info("%s into %s; those processes then serve as workers", self.phase_detail,
+                  state.folder)  # fmt: skip
         t0 = time.monotonic()
-        pool = self._warming = self._new_pool(n, warm_up=False)
+        pool = self._warming = self._new_pool(warm_up=False)  # init_worker: the lifeline
         base, reports = self.phase_detail, []
-        futures = [asyncio.wrap_future(f) for f in warmup.compile_groups(pool)]
-        for f in futures:  # after a failure the others end with the pool: nobody awaits them
-            f.add_done_callback(lambda f: f.cancelled() or f.exception())
+
+        def done(r: dict[str, Any]) -> None:
+            reports.append(r)
+            self.phase_detail = f"{base}; {len(reports)} of {len(warmup.GROUPS)} groups compiled"
+            _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures "
+                      "compiled, %d loaded from the cache)", r["group"], r["seconds"], r["pid"],
+                      r["compiled"], r["loaded"])  # fmt: skip
+
         try:
-            for done in asyncio.as_completed(futures):
-                reports.append(r := await done)
-                self.phase_detail = f"{base}; {len(reports)} of {len(futures)} groups compiled"
-                _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures "
-                          "compiled, %d loaded from the cache)", r["group"], r["seconds"],
-                          r["pid"], r["compiled"], r["loaded"])  # fmt: skip
+            await warmup.compile_in(pool, n, done)
+        except BaseException:
+            await asyncio.to_thread(self._kill, pool)
+            raise
         finally:
             self._warming = None
-            await asyncio.to_thread(self._kill, pool)
         compile_s = time.monotonic() - t0
         total = warmup.summarize(reports) | {"specialised": warmup.specialised(reports)}
         await asyncio.to_thread(kernels.record_compile, state, compile_s, total)
@@ -243,9 +258,17 @@ class LocalProcessExecutor:
                   "%d loaded from an earlier cache, %d shared between them; more than 2 of %s)",
                   compile_s, total["processes"], total["compiled"], total["loaded"],
                   total["shared"], total["specialised"])  # fmt: skip
+        compiled: dict[int, int] = {}
+        for r in reports:
+            compiled[r["pid"]] = compiled.get(r["pid"], 0) + r["compiled"]
+        return pool, compiled
 
-    async def _prepare_cache(self) -> kernels.CacheState | None:
-        """Compile the kernels once if the cache is cold; None: no usable cache."""
+    async def _prepare(
+        self,
+    ) -> tuple[kernels.CacheState | None, ProcessPoolExecutor | None, dict[int, int]]:
+        """Compile the kernels once if the cache is cold. Returns the cache (None: no usable
+        cache), the pool that compiled them (None: none did, or it failed) and the signatures
+        each of its processes compiled."""
         state = await asyncio.to_thread(kernels.inspect_cache)
         if not state.writable:
             self.phase = COMPILING
@@ -254,50 +277,46 @@ class LocalProcessExecutor:
             _log.warning("the numba cache folder %s is not writable (%s): every worker compiles "
                          "the kernels itself (about %.0f s); set NUMBA_CACHE_DIR to a writable "
                          "folder", state.folder, state.reason, state.estimate_s)  # fmt: skip
-            return None
+            return None, None, {}
+        pool, compiled = None, dict[int, int]()
         if not state.warm:
             try:
-                await self._compile_once(state)
+                pool, compiled = await self._compile_once(state)
             except Exception:  # e.g. the process died: the workers compile, each for itself
                 _log.exception("compiling the kernels in the warm-up processes failed")
-                return None
+                return None, None, {}
         self.phase, self.phase_detail = LOADING, "loading compiled kernels"
-        _log.info("loading compiled kernels from %s into %d workers", state.folder,
-                  self.capacity)  # fmt: skip
-        return state
-
-    def _check(self, reports: list[dict[str, Any]], state: kernels.CacheState | None) -> None:
-        for r in sorted(reports, key=lambda r: r["pid"]):
-            _log.info("worker %d warm: %d kernel signatures loaded from the cache, %d compiled",
-                      r["pid"], r["loaded"], r["compiled"])  # fmt: skip
-            if state is None:
-                continue
-            if r["cache_dir"] != str(state.folder):
-                _log.warning("worker %d uses the numba cache %s, not the server's %s",
-                             r["pid"], r["cache_dir"], state.folder)  # fmt: skip
-            elif r["compiled"]:
-                _log.warning("worker %d compiled %d kernel signatures itself although the cache "
-                             "%s was warm", r["pid"], r["compiled"], state.folder)  # fmt: skip
+        if pool is None:
+            _log.info("loading compiled kernels from %s into %d workers", state.folder,
+                      self.capacity)  # fmt: skip
+        else:
+            more = max(0, self.capacity - len(compiled))
+            _log.info("loading compiled kernels from %s: each of the %d compile processes loads "
+                      "the groups it did not compile and serves as a worker; %d more start",
+                      state.folder, len(compiled), more)  # fmt: skip
+        return state, pool, compiled
 
     async def start(self) -> None:
         """Remove blocks a crashed server left, compile the kernels once if the numba cache is
-        cold, start the workers and wait until they are warm."""
-        t0 = time.monotonic()
+        cold (in processes that then serve as workers), start the workers and wait until they
+        are warm."""
+        t0, wall0 = time.monotonic(), time.time()
+        _log.info("starting %d worker processes", self.capacity)
         stale = await asyncio.to_thread(sweep_stale)
         if stale:
             _log.warning("removed %d shared-memory block(s) of dead servers", len(stale))
         async with self._lock:
-            state = await self._prepare_cache() if self._warm_up else None
-            self._pool = self._new_pool()
+            state, pool, compiled = await self._prepare() if self._warm_up else (None, None, {})
+            self._pool = pool or self._new_pool()
             self.generation += 1
             try:
-                reports = await self._fill(self._pool)
+                reports = self.reports = await self._fill(self._pool)
             except Exception as exc:  # a worker died while warming: /ready says so
                 self.phase = self.phase_detail = None
                 self.problem = f"The worker processes failed to start: {type(exc).__name__}: {exc}"
                 raise
             if self._warm_up:
-                self._check(reports, state)
+                kernels.log_workers(reports, state, compiled, wall0)
             self._ready = True
             self.phase = self.phase_detail = None
         _log.info("workers ready in %.1f s (%d worker processes)", time.monotonic() - t0,
@@ -352,7 +371,7 @@ class LocalProcessExecutor:
             self.generation += 1
             self._pool = pool
             try:
-                await self._fill(pool)
+                self.reports = await self._fill(pool)
             except Exception:  # a worker that dies while warming: try again on next restart
                 _log.exception("worker pool failed to start")
                 raise

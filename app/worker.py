@@ -6,12 +6,18 @@ gets a :class:`JobCall`, a picklable ``fn(payload)`` bound to a kind. Importing 
 imports every feature's jobs module, so a freshly spawned
 worker has the whole registry before its first job. Functions here are top-level so that a
 spawned process can unpickle them; the API process does all database work.
+
+A worker notes when its process started, when its imports were done (:func:`init_worker` runs
+then) and when its warm-up ended: :func:`warm_report` gives them to the executor, which logs
+them (where a start's time goes, issue 15).
 """
 
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 # The feature jobs modules, imported here and only here: importing them registers their job
@@ -23,13 +29,31 @@ import app.predictions.jobs
 import app.sweeps.jobs  # noqa: F401
 from app.jobs.registry import JobKind, error_of, resolve
 from app.lifeline import die_with_parent
+from app.system.kernels import worker_report
 from app.system.warmup import warm_all
 
-__all__ = ["JobCall", "init_worker", "ping", "run_job", "warm_up"]
+__all__ = ["JobCall", "init_worker", "ping", "run_job", "warm_report", "warm_up"]
+
+#: This process's start (s since the epoch), when its imports were done (``init_worker``
+#: began) and when its warm-up ended; None until then.
+_TIMES: dict[str, float | None] = {"process": None, "imported": None, "warm": None}
+
+
+def _process_start() -> float | None:
+    """When this process started (s since the epoch, Linux ``/proc``); None elsewhere."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
+        boot = next(int(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
+                    if line.startswith("btime "))  # fmt: skip
+        return boot + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration):  # pragma: no cover (not Linux)
+        return None
 
 
 def init_worker(parent_pid: int, warm: bool) -> None:
     """A worker's start: exit with the server (:mod:`app.lifeline`), then warm when asked."""
+    _TIMES["imported"] = time.time()
+    _TIMES["process"] = _process_start()
     die_with_parent(parent_pid)
     if warm:
         warm_up()
@@ -40,6 +64,16 @@ def warm_up() -> None:
     of each group of :mod:`app.system.warmup` (single run with its go / no-go, block of lanes,
     open loop)."""
     warm_all()
+    _TIMES["warm"] = time.time()
+
+
+def warm_report() -> dict[str, Any]:
+    """Warm this worker if it is not yet (:func:`warm_up`: a process that compiled some kernel
+    groups loads the others; one that is warm runs each group's tiny call again, a few ms);
+    then its :func:`app.system.kernels.worker_report` with ``times`` (:data:`_TIMES`)."""
+    if _TIMES["warm"] is None:
+        warm_up()
+    return worker_report() | {"times": dict(_TIMES)}
 
 
 def ping() -> int:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import logging
 import os
 import sys
 import tempfile
@@ -35,8 +36,10 @@ import numba
 
 import engine
 
-__all__ = ["DEFAULT_COMPILE_S", "MARKER", "CacheState", "inspect_cache", "marker_path",
-           "record_compile", "worker_report"]  # fmt: skip
+__all__ = ["DEFAULT_COMPILE_S", "MARKER", "CacheState", "inspect_cache", "log_workers",
+           "marker_path", "record_compile", "worker_report"]  # fmt: skip
+
+_log = logging.getLogger("app.executor")  # the executor's log: these lines are its start
 
 #: The warm markers' file names begin so (then a hash of the engine's path, then ``.json``).
 MARKER = "mission-energy-warm"
@@ -177,3 +180,30 @@ def worker_report(keys: bool = False) -> dict[str, Any]:
     if keys:
         report["compiled_keys"], report["loaded_keys"] = compiled, loaded
     return report
+
+
+def log_workers(reports: list[dict[str, Any]], state: CacheState | None,
+                compiled: dict[int, int], t0: float) -> None:  # fmt: skip
+    """Log each warm worker's report (``app.worker.warm_report``): signatures loaded and
+    compiled, and when it started, had its imports and was warm (seconds after ``t0``, the
+    executor's start, s since the epoch); warn where one uses another cache folder than
+    ``state``'s or compiled more than ``compiled`` says its process did as a compile process
+    (pid -> signatures; none for a worker that was not one)."""
+    for r in sorted(reports, key=lambda r: r["pid"]):
+        times = r.get("times") or {}
+        at = ", ".join(f"{what} +{times[key] - t0:.1f} s" for key, what in
+                       (("process", "started"), ("imported", "imported"), ("warm", "warm"))
+                       if times.get(key) is not None)  # fmt: skip
+        role = " (a compile process)" if r["pid"] in compiled else ""
+        _log.info("worker %d warm: %d kernel signatures loaded from the cache, %d compiled%s%s",
+                  r["pid"], r["loaded"], r["compiled"], role,
+                  f"; {at} after the executor's start" if at else "")  # fmt: skip
+        if state is None:
+            continue
+        extra = r["compiled"] - compiled.get(r["pid"], 0)
+        if r["cache_dir"] != str(state.folder):
+            _log.warning("worker %d uses the numba cache %s, not the server's %s",
+                         r["pid"], r["cache_dir"], state.folder)  # fmt: skip
+        elif extra > 0:
+            _log.warning("worker %d compiled %d kernel signatures itself although the cache %s "
+                         "was warm", r["pid"], extra, state.folder)  # fmt: skip

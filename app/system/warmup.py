@@ -26,6 +26,7 @@ with fewer processes than groups the short ones fill in at the end.
 
 from __future__ import annotations
 
+import asyncio
 import os
 import time
 from collections import Counter
@@ -37,7 +38,7 @@ import numpy as np
 
 from app.system.kernels import worker_report
 
-__all__ = ["GROUPS", "compile_groups", "compile_processes", "specialised",
+__all__ = ["GROUPS", "compile_groups", "compile_in", "compile_processes", "specialised",
            "summarize", "warm_all", "warm_group"]
 
 
@@ -142,3 +143,37 @@ def compile_groups(pool: ProcessPoolExecutor,
                    names: Sequence[str] = tuple(GROUPS)) -> list[Any]:  # fmt: skip
     """Submit each group to ``pool`` (its processes take the next group when done)."""
     return [pool.submit(warm_group, name) for name in names]
+
+
+async def compile_in(pool: ProcessPoolExecutor, processes: int,
+                     done: Callable[[dict[str, Any]], None] | None = None,
+                     names: Sequence[str] | None = None) -> list[dict[str, Any]]:  # fmt: skip
+    """Run every group (or ``names``) in ``pool``, at most ``processes`` at once, the next one
+    given to the first process done; each group's :func:`warm_group` report (also passed to
+    ``done`` as it comes).
+
+    A spawned pool starts a process per submission while none is idle, so a pool with room for
+    more processes (the server's workers, when there are more of them than CPUs) starts only
+    ``processes`` of them here; the server keeps them as workers (:mod:`app.executor`). An
+    exception of a group is raised once it comes; the other groups are then left to the pool
+    (the caller kills it).
+    """
+    waiting = list(GROUPS if names is None else names)
+    running: set[asyncio.Future[dict[str, Any]]] = set()
+    reports: list[dict[str, Any]] = []
+    try:
+        while waiting or running:
+            while waiting and len(running) < processes:
+                running.add(asyncio.wrap_future(pool.submit(warm_group, waiting.pop(0))))
+            finished, running = await asyncio.wait(running, return_when=asyncio.FIRST_COMPLETED)
+            failed = [exc for future in finished if (exc := future.exception()) is not None]
+            if failed:
+                raise failed[0]
+            for future in finished:
+                reports.append(report := future.result())
+                if done is not None:
+                    done(report)
+    finally:
+        for future in running:  # after a failure nobody awaits them
+            future.add_done_callback(lambda f: f.cancelled() or f.exception())
+    return reports

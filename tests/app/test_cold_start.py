@@ -3,15 +3,17 @@
 A real ``mission-energy serve`` with two workers on an empty ``NUMBA_CACHE_DIR`` (a fresh
 clone): the log says ``compiling kernels in N processes`` (one per CPU), a line per kernel
 group (``app.system.warmup.GROUPS``) naming the process that compiled it, then ``workers
-ready``; ``/ready`` is 503 "workers warming up" until then and 200 after. Only the warm-up
-processes compiled: each worker reports (numba's dispatcher cache statistics,
-:func:`app.system.kernels.worker_report`) that it loaded every kernel from the cache and
-compiled none, and the marker records a full compile (nothing loaded from before). With the
-old start, where each worker compiled for itself, the workers report compiled signatures and
-the lines are missing. A second start on the same cache loads and compiles nothing, and a fresh
-worker on that cache then serves requests reaching every kernel (a prediction with its go /
-no-go and point of no return, a batch of 20 runs at another step, an open-loop replay) without
-compiling anything.
+ready``; ``/ready`` is 503 "workers warming up" until then and 200 after. The compile processes
+are the workers (issue 15: no second pool started, no second import of everything): the
+workers' pids are the pids of the group lines, and each worker reports (numba's dispatcher
+cache statistics, :func:`app.system.kernels.worker_report`) that it compiled exactly what its
+groups compiled and loaded the others' from the cache; the marker records a full compile
+(nothing loaded from before). With the start before, where a new pool of workers loaded the
+kernels after the compile processes had been killed, the pids differ and the workers compiled
+nothing. A second start on the same cache loads and compiles nothing, and a fresh worker on
+that cache then serves requests reaching every kernel (a prediction with its go / no-go and
+point of no return, a batch of 20 runs at another step, an open-loop replay) without compiling
+anything (for the compile processes reused as workers: ``tests/app/test_executor_start.py``).
 """
 
 from __future__ import annotations
@@ -101,7 +103,7 @@ def test_first_start_compiles_once_and_says_so(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     cache = tmp_path / "numba-cache"  # empty: nothing compiled yet
-    n_compilers = warmup.compile_processes()
+    n_compilers = warmup.compile_processes(min(len(warmup.GROUPS), 2))  # 2 workers
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "cold")
     assert not_ready, "no 503 seen while the kernels compiled"
@@ -127,9 +129,15 @@ def test_first_start_compiles_once_and_says_so(
     assert int(total[0]) == n_compilers and int(total[1]) == sum(c for _, c, _ in groups.values())
     assert int(total[2]) == 0, log  # nothing was in the cache before
     workers = _workers(log)
-    assert len(workers) == 2 and not compiler_pids & set(workers), log
-    for loaded, compiled_by_worker in workers.values():  # every kernel loaded, none compiled
-        assert compiled_by_worker == 0 and loaded > 0, log
+    assert len(workers) == 2 and compiler_pids <= set(workers), log  # the same processes
+    assert (f"each of the {n_compilers} compile processes loads the groups it did not compile "
+            f"and serves as a worker; {2 - n_compilers} more start") in log, log  # fmt: skip
+    for pid, (loaded, compiled_by_worker) in workers.items():  # compiled its groups, loaded
+        assert compiled_by_worker == sum(c for p, c, _ in groups.values() if p == pid), log
+        assert loaded > 0 or n_compilers == 1, log  # ... the others' groups from the cache
+    assert "itself although the cache" not in log, log
+    first_worker = _WORKER.search(log)
+    assert first_worker and log.index("kernels compiled in") < first_worker.start(), log
     (folder,) = [p for p in cache.iterdir() if p.is_dir()]
     (marker_file,) = folder.glob(f"{kernels.MARKER}-*.json")
     marker = json.loads(marker_file.read_text())

@@ -13,9 +13,16 @@ group of ``app.system.warmup`` one after another (wall and CPU seconds, signatur
 then the same groups in ``compile_processes()`` processes at once, as the server does, on
 another empty cache.
 
+Start profile (``--profile``): where a start's time goes between ``serve`` and ``/ready`` 200,
+cold and warm as above: the server's log (``--log-level info``) read as it comes, each line
+stamped with the seconds since ``serve`` started: the server up (uvicorn's ``Started server
+process``: the imports and ``create_app``), the executor's start, each kernel group compiled,
+each worker's start, imports done and warm (the executor logs them), ``workers ready`` and
+``/ready`` 200 (JSON).
+
 Run: ``python tests/benchmarks/bench_service.py [--dt 0.01] [--jobs 8] [--json]
-[--start-only] [--compile-profile]`` (or ``pytest -m benchmark tests/benchmarks/bench_service.py
--s``).
+[--start-only] [--compile-profile] [--profile]`` (or ``pytest -m benchmark
+tests/benchmarks/bench_service.py -s``).
 """
 
 from __future__ import annotations
@@ -23,12 +30,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import resource
 import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from statistics import median
@@ -118,6 +127,81 @@ def start_times(workers: int = 2) -> dict[str, float]:
             _stop(proc)
             out[f"{name}_ready_s"] = ready_s
             out[f"{name}_cpu_s"] = _children_cpu_s() - cpu0
+    return out
+
+
+_STAMPED = [  # what --profile reads from the log: name, pattern (a group: a name's suffix)
+    ("server_up", re.compile(r"Started server process")),
+    ("executor_start", re.compile(r"starting \d+ worker processes")),
+    ("compile_start", re.compile(r"compiling kernels in \d+ process")),
+    ("group_", re.compile(r"kernel group (\w+) compiled in")),
+    ("compiled", re.compile(r"kernels compiled in [\d.]+ s")),
+    ("loading", re.compile(r"loading compiled kernels")),
+    ("app_startup_complete", re.compile(r"Application startup complete")),
+    ("workers_ready", re.compile(r"workers ready in")),
+]
+_WORKER_LINE = re.compile(r"worker (\d+) warm: (\d+) kernel signatures loaded from the cache, "
+                          r"(\d+) compiled(?: \(a compile process\))?; started \+([\d.]+) s, "
+                          r"imported \+([\d.]+) s, warm \+([\d.]+) s")  # fmt: skip
+
+
+def _profiled_start(data_dir: Path, workers: int, env: dict[str, str]) -> dict[str, object]:
+    """Start ``serve`` at log level info, stamp each log line as it comes (seconds since the
+    start), stop it once ``/ready`` is 200; the phases found in the log."""
+    port = _free_port()
+    env = dict(os.environ, MISSION_ENERGY_DISPATCH_POLL_S="0.05", PYTHONUNBUFFERED="1", **env)
+    cpu0 = _children_cpu_s()
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers",
+         str(workers), "--data-dir", str(data_dir), "--log-level", "info"],
+        env=env, start_new_session=True, stderr=subprocess.STDOUT, stdout=subprocess.PIPE,
+    )  # fmt: skip
+    lines: list[tuple[float, str]] = []
+
+    def read() -> None:
+        assert proc.stdout is not None
+        for raw in proc.stdout:
+            lines.append((time.perf_counter() - t0, raw.decode(errors="replace").rstrip()))
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    ready_s = None
+    with Client(f"http://127.0.0.1:{port}", timeout_s=5.0) as api:
+        while time.perf_counter() - t0 < 600.0 and ready_s is None:
+            try:
+                if api.ready()["status"] == "ready":
+                    ready_s = time.perf_counter() - t0
+            except Exception:
+                time.sleep(0.05)
+    _stop(proc)
+    reader.join(timeout=10)
+    out: dict[str, object] = {"ready_200_s": ready_s, "cpu_s": _children_cpu_s() - cpu0}
+    for at, line in lines:
+        for name, pattern in _STAMPED:
+            if (m := pattern.search(line)) and (name + "".join(m.groups()) + "_s") not in out:
+                out[name + "".join(m.groups()) + "_s"] = round(at, 2)
+    start = out.get("executor_start_s")
+    workers_out = []
+    for _, line in lines:
+        if (m := _WORKER_LINE.search(line)) and isinstance(start, float):
+            pid, loaded, compiled, *times = m.groups()
+            workers_out.append({"pid": int(pid), "loaded": int(loaded), "compiled": int(compiled),
+                                **{k: round(start + float(v), 2) for k, v in
+                                   zip(("started_s", "imported_s", "warm_s"), times,
+                                       strict=True)}})  # fmt: skip
+    out["workers"] = workers_out
+    if ready_s is None:
+        out["log_tail"] = [line for _, line in lines[-20:]]
+    return out
+
+
+def start_profile(workers: int = 2) -> dict[str, object]:
+    """The phases of a cold start (empty numba cache), then of a warm one on that cache."""
+    out: dict[str, object] = {}
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as tmp:
+        for name in ("cold", "warm"):
+            out[name] = _profiled_start(Path(tmp) / name, workers, {"NUMBA_CACHE_DIR": cache})
     return out
 
 
@@ -255,8 +339,15 @@ def main() -> None:
                         help="only the cold and warm start times")  # fmt: skip
     parser.add_argument("--compile-profile", action="store_true",
                         help="only where a cold compile's time goes (JSON)")  # fmt: skip
+    parser.add_argument("--profile", action="store_true",
+                        help="only where a cold and a warm start's time goes (JSON)")  # fmt: skip
     a = parser.parse_args()
     load_before = _load_average()
+    if a.profile:
+        phases = start_profile()
+        phases["load_average"], phases["load_average_after"] = load_before, _load_average()
+        print(json.dumps(phases, indent=1))
+        return
     if a.compile_profile:
         profile = compile_profile()
         profile["load_average"], profile["load_average_after"] = load_before, _load_average()
