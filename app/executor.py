@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import multiprocessing as mp
-import os
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -34,7 +32,7 @@ from typing import Any, Protocol
 from app import worker
 from app.settings import ExecutorKind, Settings
 from app.shm import ProgressBlock, sweep_stale
-from app.system import kernels, warmup
+from app.system import kernels, prestart, warmup
 
 __all__ = ["COMPILING", "LOADING", "STARTING", "JobExecutor", "LocalProcessExecutor", "LocalRun",
            "RunHandle", "make_executor"]  # fmt: skip
@@ -197,9 +195,7 @@ class LocalProcessExecutor:
                   warm_up: bool | None = None) -> ProcessPoolExecutor:  # fmt: skip
         # Workers exit when this process dies (app.lifeline), then warm the kernels if asked.
         warm = self._warm_up if warm_up is None else warm_up
-        return ProcessPoolExecutor(processes or self.capacity, mp_context=mp.get_context("spawn"),
-                                   initializer=worker.init_worker,
-                                   initargs=(os.getpid(), warm))  # fmt: skip
+        return prestart.make_pool(processes or self.capacity, warm)
 
     async def _fill(self, pool: ProcessPoolExecutor) -> list[dict[str, Any]]:
         """Start every worker and wait until each one is warm; their reports.
@@ -222,11 +218,12 @@ class LocalProcessExecutor:
             await asyncio.sleep(0.05)
 
     async def _compile_once(
-        self, state: kernels.CacheState
+        self, state: kernels.CacheState, pool: ProcessPoolExecutor | None
     ) -> tuple[ProcessPoolExecutor, dict[int, int]]:
         """Compile every kernel group (:mod:`app.system.warmup`) into the cold cache in the
         pool that then serves as the workers: one process per CPU (at most one per worker) at
-        once. Returns the pool and the signatures each of its processes compiled."""
+        once (``pool``: workers already started, else a new pool). Returns the pool and the
+        signatures each of its processes compiled."""
         n = warmup.compile_processes(min(len(warmup.GROUPS), self.capacity))
         self.phase = COMPILING
         self.phase_detail = (f"compiling kernels in {n} process{'es' if n > 1 else ''} (first "
@@ -234,7 +231,7 @@ class LocalProcessExecutor:
         _log.info("%s into %s; those processes then serve as workers", self.phase_detail,
                   state.folder)  # fmt: skip
         t0 = time.monotonic()
-        pool = self._warming = self._new_pool(warm_up=False)  # init_worker: the lifeline
+        pool = self._warming = pool or self._new_pool(warm_up=False)  # not warmed: a ping does
         base, reports = self.phase_detail, []
 
         def done(r: dict[str, Any]) -> None:
@@ -264,11 +261,12 @@ class LocalProcessExecutor:
         return pool, compiled
 
     async def _prepare(
-        self,
+        self, early: ProcessPoolExecutor | None
     ) -> tuple[kernels.CacheState | None, ProcessPoolExecutor | None, dict[int, int]]:
-        """Compile the kernels once if the cache is cold. Returns the cache (None: no usable
-        cache), the pool that compiled them (None: none did, or it failed) and the signatures
-        each of its processes compiled."""
+        """Compile the kernels once if the cache is cold, in ``early`` (the workers ``serve``
+        started before its imports, :mod:`app.system.prestart`) if given. Returns the cache
+        (None: no usable cache), the pool to use (None: a new one) and the signatures each of
+        its processes compiled."""
         state = await asyncio.to_thread(kernels.inspect_cache)
         if not state.writable:
             self.phase = COMPILING
@@ -277,16 +275,16 @@ class LocalProcessExecutor:
             _log.warning("the numba cache folder %s is not writable (%s): every worker compiles "
                          "the kernels itself (about %.0f s); set NUMBA_CACHE_DIR to a writable "
                          "folder", state.folder, state.reason, state.estimate_s)  # fmt: skip
-            return None, None, {}
-        pool, compiled = None, dict[int, int]()
+            return None, early, {}  # not warmed: each worker compiles at its first ping
+        pool, compiled = early, dict[int, int]()
         if not state.warm:
             try:
-                pool, compiled = await self._compile_once(state)
+                pool, compiled = await self._compile_once(state, early)
             except Exception:  # e.g. the process died: the workers compile, each for itself
                 _log.exception("compiling the kernels in the warm-up processes failed")
                 return None, None, {}
         self.phase, self.phase_detail = LOADING, "loading compiled kernels"
-        if pool is None:
+        if not compiled:
             _log.info("loading compiled kernels from %s into %d workers", state.folder,
                       self.capacity)  # fmt: skip
         else:
@@ -306,7 +304,9 @@ class LocalProcessExecutor:
         if stale:
             _log.warning("removed %d shared-memory block(s) of dead servers", len(stale))
         async with self._lock:
-            state, pool, compiled = await self._prepare() if self._warm_up else (None, None, {})
+            early = prestart.take(self.capacity)
+            state, pool, compiled = (await self._prepare(early) if self._warm_up
+                                     else (None, early, {}))  # fmt: skip
             self._pool = pool or self._new_pool()
             self.generation += 1
             try:

@@ -40,13 +40,13 @@ _TIMES: dict[str, float | None] = {"process": None, "imported": None, "warm": No
 
 
 def _process_start() -> float | None:
-    """When this process started (s since the epoch, Linux ``/proc``); None elsewhere."""
+    """When this process started (s since the epoch; Linux ``/proc``: its age in clock ticks
+    against the uptime, 10 ms steps); None elsewhere."""
     try:
         ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])
-        boot = next(int(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
-                    if line.startswith("btime "))  # fmt: skip
-        return boot + ticks / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError, StopIteration):  # pragma: no cover (not Linux)
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        return time.time() - (uptime - ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):  # pragma: no cover (not Linux)
         return None
 
 

@@ -28,11 +28,8 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import uvicorn
-
     from app.cli.keys import is_loopback
-    from app.main import create_app
-    from app.settings import Settings
+    from app.settings import ExecutorKind, Settings
 
     overrides: dict[str, Any] = {}
     if args.workers:
@@ -48,6 +45,14 @@ def run(args: argparse.Namespace) -> int:
                          "with 'mission-energy keys create --tenant NAME', or pass "
                          "--insecure-no-auth\n")  # fmt: skip
         return 2
+    if settings.executor is ExecutorKind.process:  # the workers import while this process does
+        from app.system.prestart import prestart
+
+        prestart(settings.worker_processes)
+    import uvicorn
+
+    from app.main import create_app
+
     app = create_app(settings)
     uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level,
                 timeout_keep_alive=math.ceil(settings.keep_alive_s))  # fmt: skip

@@ -191,7 +191,7 @@ def log_workers(reports: list[dict[str, Any]], state: CacheState | None,
     (pid -> signatures; none for a worker that was not one)."""
     for r in sorted(reports, key=lambda r: r["pid"]):
         times = r.get("times") or {}
-        at = ", ".join(f"{what} +{times[key] - t0:.1f} s" for key, what in
+        at = ", ".join(f"{what} {times[key] - t0:+.1f} s" for key, what in
                        (("process", "started"), ("imported", "imported"), ("warm", "warm"))
                        if times.get(key) is not None)  # fmt: skip
         role = " (a compile process)" if r["pid"] in compiled else ""

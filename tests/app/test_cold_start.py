@@ -4,8 +4,9 @@ A real ``mission-energy serve`` with two workers on an empty ``NUMBA_CACHE_DIR``
 clone): the log says ``compiling kernels in N processes`` (one per CPU), a line per kernel
 group (``app.system.warmup.GROUPS``) naming the process that compiled it, then ``workers
 ready``; ``/ready`` is 503 "workers warming up" until then and 200 after. The compile processes
-are the workers (issue 15: no second pool started, no second import of everything): the
-workers' pids are the pids of the group lines, and each worker reports (numba's dispatcher
+are the workers (issue 15: no second pool started, no second import of everything), started
+by ``serve`` before its own imports (each worker's line says it started before the executor
+did): the workers' pids are the pids of the group lines, and each worker reports (numba's dispatcher
 cache statistics, :func:`app.system.kernels.worker_report`) that it compiled exactly what its
 groups compiled and loaded the others' from the cache; the marker records a full compile
 (nothing loaded from before). With the start before, where a new pool of workers loaded the
@@ -42,6 +43,8 @@ _WORKER = re.compile(r"worker (\d+) warm: (\d+) kernel signatures loaded from th
                      r"compiled")  # fmt: skip
 _GROUP = re.compile(r"kernel group (\w+) compiled in [\d.]+ s by process (\d+) \((\d+) kernel "
                     r"signatures compiled, (\d+) loaded from the cache\)")  # fmt: skip
+_STARTED = re.compile(r"worker \d+ warm: .*; started ([-+][\d.]+) s, imported ([-+][\d.]+) s, "
+                      r"warm ([-+][\d.]+) s after the executor's start")  # fmt: skip
 _COMPILED = re.compile(r"kernels compiled in [\d.]+ s by (\d+) processes \((\d+) kernel signatures "
                        r"compiled, (\d+) loaded from an earlier cache")  # fmt: skip
 
@@ -76,6 +79,13 @@ def _serve_until_ready(tmp: Path, cache: Path, name: str) -> tuple[list[dict[str
 def _workers(log: str) -> dict[int, tuple[int, int]]:
     return {int(pid): (int(loaded), int(compiled)) for pid, loaded, compiled in
             _WORKER.findall(log)}  # fmt: skip
+
+
+def _prestarted(log: str) -> None:
+    """The workers started before the executor did: ``serve`` spawned them before importing
+    the app (``app.system.prestart``), so their imports ran beside the server's."""
+    times = [tuple(map(float, t)) for t in _STARTED.findall(log)]
+    assert len(times) == 2 and all(started < 0 < warm for started, _, warm in times), log
 
 
 def _requests() -> dict[str, Any]:
@@ -136,6 +146,7 @@ def test_first_start_compiles_once_and_says_so(
         assert compiled_by_worker == sum(c for p, c, _ in groups.values() if p == pid), log
         assert loaded > 0 or n_compilers == 1, log  # ... the others' groups from the cache
     assert "itself although the cache" not in log, log
+    _prestarted(log)
     first_worker = _WORKER.search(log)
     assert first_worker and log.index("kernels compiled in") < first_worker.start(), log
     (folder,) = [p for p in cache.iterdir() if p.is_dir()]
@@ -155,6 +166,7 @@ def test_first_start_compiles_once_and_says_so(
     assert all(b["phase"] in ("starting_workers", "loading_kernels") for b in not_ready)
     workers = _workers(log)
     assert len(workers) == 2 and all(c == 0 and n > 0 for n, c in workers.values()), log
+    _prestarted(log)
 
     # A fresh worker on that cache, warmed as the server warms its workers: no request compiles.
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))  # the spawned worker inherits it

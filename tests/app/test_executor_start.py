@@ -1,6 +1,7 @@
 """The local executor's start on a cold numba cache keeps its compile processes as workers
-(issue 15), and its other paths still work: more workers than compile processes, a restart,
-a compile that fails, a shutdown while compiling.
+(issue 15), in the pool ``serve`` started before its imports (:mod:`app.system.prestart`), and
+its other paths still work: more workers than compile processes, a restart, a compile that
+fails, a shutdown while compiling.
 
 Real spawned processes on a real, empty ``NUMBA_CACHE_DIR`` (one full compile, ~30-60 s on the
 2-core machine, shared by the tests of this module); no request a worker then serves compiles
@@ -20,7 +21,7 @@ from typing import Any
 import pytest
 
 from app.executor import COMPILING, LocalProcessExecutor
-from app.system import kernels, warmup
+from app.system import kernels, prestart, warmup
 from tests.app.test_cold_start import _requests
 
 pytestmark = pytest.mark.slow
@@ -65,15 +66,23 @@ def test_the_compile_processes_become_the_workers(
     n = warmup.compile_processes(min(len(warmup.GROUPS), workers))
 
     async def main() -> None:
+        prestart.prestart(workers)  # as serve does before its imports
+        assert prestart._pool is not None
+        early = prestart._pool[1]
+        await asyncio.sleep(0.5)  # the workers are importing meanwhile
+        spawned = set(early._processes)  # type: ignore[attr-defined]
         executor = LocalProcessExecutor(workers)
         try:
             await executor.start()
-            assert executor.ready
+            assert executor.ready and executor._pool is early and prestart._pool is None
             groups = [r for r in caplog.records if r.getMessage().startswith("kernel group ")]
             compilers = {int(r.getMessage().split(" by process ")[1].split()[0]) for r in groups}
-            assert len(groups) == len(warmup.GROUPS) and len(compilers) == n, caplog.text
+            # n at once; the group given to the first one done may go to an idle worker instead
+            assert len(groups) == len(warmup.GROUPS) and len(compilers) >= n, caplog.text
+            assert f"compiling kernels in {n} processes" in caplog.text
             pids = set(executor.worker_pids())
-            assert len(pids) == workers and compilers < pids, (compilers, pids)  # kept + 1 new
+            assert len(pids) == workers and compilers <= pids, (compilers, pids)  # all kept
+            assert pids == spawned  # the workers prestart had started
             started = {r["pid"]: r for r in executor.reports}
             assert set(started) == pids
             for pid, r in started.items():  # each loaded what it did not compile
@@ -81,7 +90,7 @@ def test_the_compile_processes_become_the_workers(
                 assert r["loaded"] > 0 or n == 1, r  # one compile process compiled them all
                 assert r["times"]["warm"] is not None, r
             marker = json.loads(next(cache.glob(f"*/{kernels.MARKER}-*.json")).read_text())
-            assert marker["full"] is True and marker["processes"] == n, marker
+            assert marker["full"] is True and marker["processes"] == len(compilers), marker
             assert "compiled kernel signatures itself" not in caplog.text
 
             after = await _on_every_worker(executor)  # no request compiles anything

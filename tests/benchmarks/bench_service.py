@@ -141,8 +141,8 @@ _STAMPED = [  # what --profile reads from the log: name, pattern (a group: a nam
     ("workers_ready", re.compile(r"workers ready in")),
 ]
 _WORKER_LINE = re.compile(r"worker (\d+) warm: (\d+) kernel signatures loaded from the cache, "
-                          r"(\d+) compiled(?: \(a compile process\))?; started \+([\d.]+) s, "
-                          r"imported \+([\d.]+) s, warm \+([\d.]+) s")  # fmt: skip
+                          r"(\d+) compiled(?: \(a compile process\))?; started ([-+][\d.]+) s, "
+                          r"imported ([-+][\d.]+) s, warm ([-+][\d.]+) s")  # fmt: skip
 
 
 def _profiled_start(data_dir: Path, workers: int, env: dict[str, str]) -> dict[str, object]:
