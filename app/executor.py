@@ -237,9 +237,7 @@ class LocalProcessExecutor:
         def done(r: dict[str, Any]) -> None:
             reports.append(r)
             self.phase_detail = f"{base}; {len(reports)} of {len(warmup.GROUPS)} groups compiled"
-            _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures "
-                      "compiled, %d loaded from the cache)", r["group"], r["seconds"], r["pid"],
-                      r["compiled"], r["loaded"])  # fmt: skip
+            warmup.log_group(r)
 
         try:
             await warmup.compile_in(pool, n, done)
@@ -248,16 +246,7 @@ class LocalProcessExecutor:
             raise
         finally:
             self._warming = None
-        compile_s = time.monotonic() - t0
-        total = warmup.summarize(reports) | {"specialised": warmup.specialised(reports)}
-        await asyncio.to_thread(kernels.record_compile, state, compile_s, total)
-        _log.info("kernels compiled in %.1f s by %d processes (%d kernel signatures compiled, "
-                  "%d loaded from an earlier cache, %d shared between them; more than 2 of %s)",
-                  compile_s, total["processes"], total["compiled"], total["loaded"],
-                  total["shared"], total["specialised"])  # fmt: skip
-        compiled: dict[int, int] = {}
-        for r in reports:
-            compiled[r["pid"]] = compiled.get(r["pid"], 0) + r["compiled"]
+        compiled = await asyncio.to_thread(warmup.record, state, time.monotonic() - t0, reports)
         return pool, compiled
 
     async def _prepare(

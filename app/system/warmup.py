@@ -27,6 +27,7 @@ with fewer processes than groups the short ones fill in at the end.
 from __future__ import annotations
 
 import asyncio
+import logging
 import os
 import time
 from collections import Counter
@@ -36,10 +37,12 @@ from typing import Any
 
 import numpy as np
 
-from app.system.kernels import worker_report
+from app.system.kernels import CacheState, record_compile, worker_report
 
-__all__ = ["GROUPS", "compile_groups", "compile_in", "compile_processes", "specialised",
-           "summarize", "warm_all", "warm_group"]
+__all__ = ["GROUPS", "compile_groups", "compile_in", "compile_processes", "log_group", "record",
+           "specialised", "summarize", "warm_all", "warm_group"]
+
+_log = logging.getLogger("app.executor")  # the executor's start: its log
 
 
 def _block() -> None:
@@ -177,3 +180,27 @@ async def compile_in(pool: ProcessPoolExecutor, processes: int,
         for future in running:  # after a failure nobody awaits them
             future.add_done_callback(lambda f: f.cancelled() or f.exception())
     return reports
+
+
+def log_group(r: dict[str, Any]) -> None:
+    """Log a group's :func:`warm_group` report as the server's compile goes."""
+    _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures compiled, "
+              "%d loaded from the cache)", r["group"], r["seconds"], r["pid"], r["compiled"],
+              r["loaded"])  # fmt: skip
+
+
+def record(state: CacheState, compile_s: float,
+           reports: Sequence[dict[str, Any]]) -> dict[int, int]:  # fmt: skip
+    """After the server's compile (``compile_s`` s, the groups' ``reports``): write the warm
+    marker (:func:`app.system.kernels.record_compile`, blocking I/O), log the totals; the
+    signatures each process compiled (pid -> count)."""
+    total = summarize(reports) | {"specialised": specialised(reports)}
+    record_compile(state, compile_s, total)
+    _log.info("kernels compiled in %.1f s by %d processes (%d kernel signatures compiled, %d "
+              "loaded from an earlier cache, %d shared between them; more than 2 of %s)",
+              compile_s, total["processes"], total["compiled"], total["loaded"], total["shared"],
+              total["specialised"])  # fmt: skip
+    compiled: dict[int, int] = {}
+    for r in reports:
+        compiled[r["pid"]] = compiled.get(r["pid"], 0) + r["compiled"]
+    return compiled
