@@ -170,6 +170,7 @@ class LocalProcessExecutor:
         self.phase_detail: str | None = "starting worker processes"
         #: Each worker's report when it was last found warm (:func:`app.worker.warm_report`).
         self.reports: list[dict[str, Any]] = []
+        self._wall0 = time.time()  # the last start's (s since the epoch), for the log
 
     @property
     def capacity(self) -> int:
@@ -218,12 +219,12 @@ class LocalProcessExecutor:
             await asyncio.sleep(0.05)
 
     async def _compile_once(
-        self, state: kernels.CacheState, pool: ProcessPoolExecutor | None
+        self, state: kernels.CacheState, early: prestart.Early | None
     ) -> tuple[ProcessPoolExecutor, dict[int, int]]:
         """Compile every kernel group (:mod:`app.system.warmup`) into the cold cache in the
         pool that then serves as the workers: one process per CPU (at most one per worker) at
-        once (``pool``: workers already started, else a new pool). Returns the pool and the
-        signatures each of its processes compiled."""
+        once (``early``: the workers ``serve`` started, compiling the first groups, else a new
+        pool). Returns the pool and the signatures each of its processes compiled."""
         n = warmup.compile_processes(min(len(warmup.GROUPS), self.capacity))
         self.phase = COMPILING
         self.phase_detail = (f"compiling kernels in {n} process{'es' if n > 1 else ''} (first "
@@ -231,16 +232,17 @@ class LocalProcessExecutor:
         _log.info("%s into %s; those processes then serve as workers", self.phase_detail,
                   state.folder)  # fmt: skip
         t0 = time.monotonic()
-        pool = self._warming = pool or self._new_pool(warm_up=False)  # not warmed: a ping does
+        pool, started = early or (self._new_pool(warm_up=False), [])  # not warmed: a ping does
+        self._warming = pool
         base, reports = self.phase_detail, []
 
         def done(r: dict[str, Any]) -> None:
             reports.append(r)
             self.phase_detail = f"{base}; {len(reports)} of {len(warmup.GROUPS)} groups compiled"
-            warmup.log_group(r)
+            warmup.log_group(r, self._wall0)
 
         try:
-            await warmup.compile_in(pool, n, done)
+            await warmup.compile_in(pool, n, done, [asyncio.wrap_future(f) for f in started[:n]])
         except BaseException:
             await asyncio.to_thread(self._kill, pool)
             raise
@@ -250,7 +252,7 @@ class LocalProcessExecutor:
         return pool, compiled
 
     async def _prepare(
-        self, early: ProcessPoolExecutor | None
+        self, early: prestart.Early | None
     ) -> tuple[kernels.CacheState | None, ProcessPoolExecutor | None, dict[int, int]]:
         """Compile the kernels once if the cache is cold, in ``early`` (the workers ``serve``
         started before its imports, :mod:`app.system.prestart`) if given. Returns the cache
@@ -264,8 +266,8 @@ class LocalProcessExecutor:
             _log.warning("the numba cache folder %s is not writable (%s): every worker compiles "
                          "the kernels itself (about %.0f s); set NUMBA_CACHE_DIR to a writable "
                          "folder", state.folder, state.reason, state.estimate_s)  # fmt: skip
-            return None, early, {}  # not warmed: each worker compiles at its first ping
-        pool, compiled = early, dict[int, int]()
+            return None, early and early[0], {}  # not warmed: each compiles at its first ping
+        pool, compiled = early and early[0], dict[int, int]()
         if not state.warm:
             try:
                 pool, compiled = await self._compile_once(state, early)
@@ -288,6 +290,7 @@ class LocalProcessExecutor:
         cold (in processes that then serve as workers), start the workers and wait until they
         are warm."""
         t0, wall0 = time.monotonic(), time.time()
+        self._wall0 = wall0
         _log.info("starting %d worker processes", self.capacity)
         stale = await asyncio.to_thread(sweep_stale)
         if stale:
@@ -295,7 +298,7 @@ class LocalProcessExecutor:
         async with self._lock:
             early = prestart.take(self.capacity)
             state, pool, compiled = (await self._prepare(early) if self._warm_up
-                                     else (None, early, {}))  # fmt: skip
+                                     else (None, early and early[0], {}))  # fmt: skip
             self._pool = pool or self._new_pool()
             self.generation += 1
             try:

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if settings.executor is ExecutorKind.process:  # the workers import while this process does
         from app.system.prestart import prestart
 
-        prestart(settings.worker_processes)
+        prestart(settings.worker_processes, settings.warm_up)
     import uvicorn
 
     from app.main import create_app

@@ -80,13 +80,13 @@ def warm_group(name: str) -> dict[str, Any]:
     """Run group ``name``'s call in this process; what it compiled and loaded (signature keys
     ``module.function(signature)``), its pid, and the wall and CPU seconds it took."""
     before = worker_report(keys=True)
-    t0, c0 = time.monotonic(), time.process_time()
+    began, t0, c0 = time.time(), time.monotonic(), time.process_time()
     GROUPS[name]()
     seconds, cpu_s = time.monotonic() - t0, time.process_time() - c0
     after = worker_report(keys=True)
     compiled = sorted(set(after["compiled_keys"]) - set(before["compiled_keys"]))
     loaded = sorted(set(after["loaded_keys"]) - set(before["loaded_keys"]))
-    return {"group": name, "pid": after["pid"], "cache_dir": after["cache_dir"],
+    return {"group": name, "pid": after["pid"], "cache_dir": after["cache_dir"], "began": began,
             "seconds": seconds, "cpu_s": cpu_s, "compiled": len(compiled), "loaded": len(loaded),
             "compiled_keys": compiled, "loaded_keys": loaded}  # fmt: skip
 
@@ -148,12 +148,17 @@ def compile_groups(pool: ProcessPoolExecutor,
     return [pool.submit(warm_group, name) for name in names]
 
 
-async def compile_in(pool: ProcessPoolExecutor, processes: int,
-                     done: Callable[[dict[str, Any]], None] | None = None,
-                     names: Sequence[str] | None = None) -> list[dict[str, Any]]:  # fmt: skip
-    """Run every group (or ``names``) in ``pool``, at most ``processes`` at once, the next one
-    given to the first process done; each group's :func:`warm_group` report (also passed to
-    ``done`` as it comes).
+async def compile_in(
+    pool: ProcessPoolExecutor,
+    processes: int,
+    done: Callable[[dict[str, Any]], None] | None = None,
+    started: Sequence[asyncio.Future[dict[str, Any]]] = (),
+) -> list[dict[str, Any]]:
+    """Run every group in ``pool``, at most ``processes`` at once, the next one given to the
+    first process done; each group's :func:`warm_group` report (also passed to ``done`` as it
+    comes). ``started``: group ``i`` (of :data:`GROUPS`) already submitted as ``started[i]``
+    (``app.system.prestart.early``; a result that is not that group's report, i.e. the worker
+    compiled nothing, puts the group back in the queue).
 
     A spawned pool starts a process per submission while none is idle, so a pool with room for
     more processes (the server's workers, when there are more of them than CPUs) starts only
@@ -161,19 +166,27 @@ async def compile_in(pool: ProcessPoolExecutor, processes: int,
     exception of a group is raised once it comes; the other groups are then left to the pool
     (the caller kills it).
     """
-    waiting = list(GROUPS if names is None else names)
-    running: set[asyncio.Future[dict[str, Any]]] = set()
+    names = list(GROUPS)
+    group_of = dict(zip(started, names, strict=False))
+    early = set(group_of)
+    waiting = names[len(group_of):]
+    running: set[asyncio.Future[dict[str, Any]]] = set(group_of)
     reports: list[dict[str, Any]] = []
     try:
         while waiting or running:
             while waiting and len(running) < processes:
-                running.add(asyncio.wrap_future(pool.submit(warm_group, waiting.pop(0))))
+                future = asyncio.wrap_future(pool.submit(warm_group, name := waiting.pop(0)))
+                group_of[future] = name
+                running.add(future)
             finished, running = await asyncio.wait(running, return_when=asyncio.FIRST_COMPLETED)
             failed = [exc for future in finished if (exc := future.exception()) is not None]
             if failed:
                 raise failed[0]
             for future in finished:
-                reports.append(report := future.result())
+                if (report := future.result()).get("group") != group_of[future]:
+                    waiting.insert(0, group_of[future])  # an early task that compiled nothing
+                    continue
+                reports.append(report := report | {"early": future in early})
                 if done is not None:
                     done(report)
     finally:
@@ -182,11 +195,13 @@ async def compile_in(pool: ProcessPoolExecutor, processes: int,
     return reports
 
 
-def log_group(r: dict[str, Any]) -> None:
-    """Log a group's :func:`warm_group` report as the server's compile goes."""
+def log_group(r: dict[str, Any], t0: float) -> None:
+    """Log a group's :func:`warm_group` report as the server's compile goes (``t0``: the
+    executor's start, s since the epoch)."""
     _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures compiled, "
-              "%d loaded from the cache)", r["group"], r["seconds"], r["pid"], r["compiled"],
-              r["loaded"])  # fmt: skip
+              "%d loaded from the cache), begun %+.1f s after the executor's start%s", r["group"],
+              r["seconds"], r["pid"], r["compiled"], r["loaded"], r["began"] - t0,
+              " (the worker's first task)" if r.get("early") else "")  # fmt: skip
 
 
 def record(state: CacheState, compile_s: float,

@@ -5,10 +5,12 @@ clone): the log says ``compiling kernels in N processes`` (one per CPU), a line 
 group (``app.system.warmup.GROUPS``) naming the process that compiled it, then ``workers
 ready``; ``/ready`` is 503 "workers warming up" until then and 200 after. The compile processes
 are the workers (issue 15: no second pool started, no second import of everything), started
-by ``serve`` before its own imports (each worker's line says it started before the executor
-did): the workers' pids are the pids of the group lines, and each worker reports (numba's dispatcher
-cache statistics, :func:`app.system.kernels.worker_report`) that it compiled exactly what its
-groups compiled and loaded the others' from the cache; the marker records a full compile
+by ``serve`` before its own imports, each compiling a group as its first task (the worker
+lines say they started before the executor did, the first groups' lines that they were the
+workers' first task): the workers' pids are the pids of the group lines, and each worker
+reports (numba's dispatcher cache statistics, :func:`app.system.kernels.worker_report`) that
+it compiled exactly what its groups compiled and loaded the others' from the cache; the marker
+records a full compile
 (nothing loaded from before). With the start before, where a new pool of workers loaded the
 kernels after the compile processes had been killed, the pids differ and the workers compiled
 nothing. A second start on the same cache loads and compiles nothing, and a fresh worker on
@@ -43,6 +45,8 @@ _WORKER = re.compile(r"worker (\d+) warm: (\d+) kernel signatures loaded from th
                      r"compiled")  # fmt: skip
 _GROUP = re.compile(r"kernel group (\w+) compiled in [\d.]+ s by process (\d+) \((\d+) kernel "
                     r"signatures compiled, (\d+) loaded from the cache\)")  # fmt: skip
+_BEGUN = re.compile(r"kernel group (\w+) compiled .*, begun ([-+][\d.]+) s after the executor's "
+                    r"start( \(the worker's first task\))?")  # fmt: skip
 _STARTED = re.compile(r"worker \d+ warm: .*; started ([-+][\d.]+) s, imported ([-+][\d.]+) s, "
                       r"warm ([-+][\d.]+) s after the executor's start")  # fmt: skip
 _COMPILED = re.compile(r"kernels compiled in [\d.]+ s by (\d+) processes \((\d+) kernel signatures "
@@ -83,9 +87,11 @@ def _workers(log: str) -> dict[int, tuple[int, int]]:
 
 def _prestarted(log: str) -> None:
     """The workers started before the executor did: ``serve`` spawned them before importing
-    the app (``app.system.prestart``), so their imports ran beside the server's."""
+    the app (``app.system.prestart``), so their imports ran beside the server's (and on a warm
+    cache their loading too: warm may be before the executor's start as well)."""
     times = [tuple(map(float, t)) for t in _STARTED.findall(log)]
-    assert len(times) == 2 and all(started < 0 < warm for started, _, warm in times), log
+    assert len(times) == 2, log
+    assert all(started < 0 and started < imported <= warm for started, imported, warm in times)
 
 
 def _requests() -> dict[str, Any]:
@@ -147,6 +153,8 @@ def test_first_start_compiles_once_and_says_so(
         assert loaded > 0 or n_compilers == 1, log  # ... the others' groups from the cache
     assert "itself although the cache" not in log, log
     _prestarted(log)
+    first = {g for g, _, early in _BEGUN.findall(log) if early}  # by the workers serve started,
+    assert first == set(list(warmup.GROUPS)[:n_compilers]), log  # as their first task
     first_worker = _WORKER.search(log)
     assert first_worker and log.index("kernels compiled in") < first_worker.start(), log
     (folder,) = [p for p in cache.iterdir() if p.is_dir()]

@@ -80,6 +80,9 @@ def test_the_compile_processes_become_the_workers(
             # n at once; the group given to the first one done may go to an idle worker instead
             assert len(groups) == len(warmup.GROUPS) and len(compilers) >= n, caplog.text
             assert f"compiling kernels in {n} processes" in caplog.text
+            for r in groups:  # the first groups by the workers' first task (prestart.early)
+                first = any(f" group {g} " in r.getMessage() for g in list(warmup.GROUPS)[:n])
+                assert r.getMessage().endswith("(the worker's first task)") == first, caplog.text
             pids = set(executor.worker_pids())
             assert len(pids) == workers and compilers <= pids, (compilers, pids)  # all kept
             assert pids == spawned  # the workers prestart had started
