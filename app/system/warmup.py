@@ -26,6 +26,8 @@ with fewer processes than groups the short ones fill in at the end.
 
 from __future__ import annotations
 
+import asyncio
+import logging
 import os
 import time
 from collections import Counter
@@ -35,10 +37,12 @@ from typing import Any
 
 import numpy as np
 
-from app.system.kernels import worker_report
+from app.system.kernels import CacheState, record_compile, worker_report
 
-__all__ = ["GROUPS", "compile_groups", "compile_processes", "specialised",
-           "summarize", "warm_all", "warm_group"]
+__all__ = ["GROUPS", "compile_groups", "compile_in", "compile_processes", "log_group", "record",
+           "specialised", "summarize", "warm_all", "warm_group"]
+
+_log = logging.getLogger("app.executor")  # the executor's start: its log
 
 
 def _block() -> None:
@@ -76,13 +80,13 @@ def warm_group(name: str) -> dict[str, Any]:
     """Run group ``name``'s call in this process; what it compiled and loaded (signature keys
     ``module.function(signature)``), its pid, and the wall and CPU seconds it took."""
     before = worker_report(keys=True)
-    t0, c0 = time.monotonic(), time.process_time()
+    began, t0, c0 = time.time(), time.monotonic(), time.process_time()
     GROUPS[name]()
     seconds, cpu_s = time.monotonic() - t0, time.process_time() - c0
     after = worker_report(keys=True)
     compiled = sorted(set(after["compiled_keys"]) - set(before["compiled_keys"]))
     loaded = sorted(set(after["loaded_keys"]) - set(before["loaded_keys"]))
-    return {"group": name, "pid": after["pid"], "cache_dir": after["cache_dir"],
+    return {"group": name, "pid": after["pid"], "cache_dir": after["cache_dir"], "began": began,
             "seconds": seconds, "cpu_s": cpu_s, "compiled": len(compiled), "loaded": len(loaded),
             "compiled_keys": compiled, "loaded_keys": loaded}  # fmt: skip
 
@@ -142,3 +146,76 @@ def compile_groups(pool: ProcessPoolExecutor,
                    names: Sequence[str] = tuple(GROUPS)) -> list[Any]:  # fmt: skip
     """Submit each group to ``pool`` (its processes take the next group when done)."""
     return [pool.submit(warm_group, name) for name in names]
+
+
+async def compile_in(
+    pool: ProcessPoolExecutor,
+    processes: int,
+    done: Callable[[dict[str, Any]], None] | None = None,
+    started: Sequence[asyncio.Future[dict[str, Any]]] = (),
+) -> list[dict[str, Any]]:
+    """Run every group in ``pool``, at most ``processes`` at once, the next one given to the
+    first process done; each group's :func:`warm_group` report (also passed to ``done`` as it
+    comes). ``started``: group ``i`` (of :data:`GROUPS`) already submitted as ``started[i]``
+    (``app.system.prestart.early``; a result that is not that group's report, i.e. the worker
+    compiled nothing, puts the group back in the queue).
+
+    A spawned pool starts a process per submission while none is idle, so a pool with room for
+    more processes (the server's workers, when there are more of them than CPUs) starts only
+    ``processes`` of them here; the server keeps them as workers (:mod:`app.executor`). An
+    exception of a group is raised once it comes; the other groups are then left to the pool
+    (the caller kills it).
+    """
+    names = list(GROUPS)
+    group_of = dict(zip(started, names, strict=False))
+    early = set(group_of)
+    waiting = names[len(group_of):]
+    running: set[asyncio.Future[dict[str, Any]]] = set(group_of)
+    reports: list[dict[str, Any]] = []
+    try:
+        while waiting or running:
+            while waiting and len(running) < processes:
+                future = asyncio.wrap_future(pool.submit(warm_group, name := waiting.pop(0)))
+                group_of[future] = name
+                running.add(future)
+            finished, running = await asyncio.wait(running, return_when=asyncio.FIRST_COMPLETED)
+            failed = [exc for future in finished if (exc := future.exception()) is not None]
+            if failed:
+                raise failed[0]
+            for future in finished:
+                if (report := future.result()).get("group") != group_of[future]:
+                    waiting.insert(0, group_of[future])  # an early task that compiled nothing
+                    continue
+                reports.append(report := report | {"early": future in early})
+                if done is not None:
+                    done(report)
+    finally:
+        for future in running:  # after a failure nobody awaits them
+            future.add_done_callback(lambda f: f.cancelled() or f.exception())
+    return reports
+
+
+def log_group(r: dict[str, Any], t0: float) -> None:
+    """Log a group's :func:`warm_group` report as the server's compile goes (``t0``: the
+    executor's start, s since the epoch)."""
+    _log.info("kernel group %s compiled in %.1f s by process %d (%d kernel signatures compiled, "
+              "%d loaded from the cache), begun %+.1f s after the executor's start%s", r["group"],
+              r["seconds"], r["pid"], r["compiled"], r["loaded"], r["began"] - t0,
+              " (the worker's first task)" if r.get("early") else "")  # fmt: skip
+
+
+def record(state: CacheState, compile_s: float,
+           reports: Sequence[dict[str, Any]]) -> dict[int, int]:  # fmt: skip
+    """After the server's compile (``compile_s`` s, the groups' ``reports``): write the warm
+    marker (:func:`app.system.kernels.record_compile`, blocking I/O), log the totals; the
+    signatures each process compiled (pid -> count)."""
+    total = summarize(reports) | {"specialised": specialised(reports)}
+    record_compile(state, compile_s, total)
+    _log.info("kernels compiled in %.1f s by %d processes (%d kernel signatures compiled, %d "
+              "loaded from an earlier cache, %d shared between them; more than 2 of %s)",
+              compile_s, total["processes"], total["compiled"], total["loaded"], total["shared"],
+              total["specialised"])  # fmt: skip
+    compiled: dict[int, int] = {}
+    for r in reports:
+        compiled[r["pid"]] = compiled.get(r["pid"], 0) + r["compiled"]
+    return compiled

@@ -3,15 +3,20 @@
 A real ``mission-energy serve`` with two workers on an empty ``NUMBA_CACHE_DIR`` (a fresh
 clone): the log says ``compiling kernels in N processes`` (one per CPU), a line per kernel
 group (``app.system.warmup.GROUPS``) naming the process that compiled it, then ``workers
-ready``; ``/ready`` is 503 "workers warming up" until then and 200 after. Only the warm-up
-processes compiled: each worker reports (numba's dispatcher cache statistics,
-:func:`app.system.kernels.worker_report`) that it loaded every kernel from the cache and
-compiled none, and the marker records a full compile (nothing loaded from before). With the
-old start, where each worker compiled for itself, the workers report compiled signatures and
-the lines are missing. A second start on the same cache loads and compiles nothing, and a fresh
-worker on that cache then serves requests reaching every kernel (a prediction with its go /
-no-go and point of no return, a batch of 20 runs at another step, an open-loop replay) without
-compiling anything.
+ready``; ``/ready`` is 503 "workers warming up" until then and 200 after. The compile processes
+are the workers (issue 15: no second pool started, no second import of everything), started
+by ``serve`` before its own imports, each compiling a group as its first task (the worker
+lines say they started before the executor did, the first groups' lines that they were the
+workers' first task): the workers' pids are the pids of the group lines, and each worker
+reports (numba's dispatcher cache statistics, :func:`app.system.kernels.worker_report`) that
+it compiled exactly what its groups compiled and loaded the others' from the cache; the marker
+records a full compile
+(nothing loaded from before). With the start before, where a new pool of workers loaded the
+kernels after the compile processes had been killed, the pids differ and the workers compiled
+nothing. A second start on the same cache loads and compiles nothing, and a fresh worker on
+that cache then serves requests reaching every kernel (a prediction with its go / no-go and
+point of no return, a batch of 20 runs at another step, an open-loop replay) without compiling
+anything (for the compile processes reused as workers: ``tests/app/test_executor_start.py``).
 """
 
 from __future__ import annotations
@@ -40,6 +45,10 @@ _WORKER = re.compile(r"worker (\d+) warm: (\d+) kernel signatures loaded from th
                      r"compiled")  # fmt: skip
 _GROUP = re.compile(r"kernel group (\w+) compiled in [\d.]+ s by process (\d+) \((\d+) kernel "
                     r"signatures compiled, (\d+) loaded from the cache\)")  # fmt: skip
+_BEGUN = re.compile(r"kernel group (\w+) compiled .*, begun ([-+][\d.]+) s after the executor's "
+                    r"start( \(the worker's first task\))?")  # fmt: skip
+_STARTED = re.compile(r"worker \d+ warm: .*; started ([-+][\d.]+) s, imported ([-+][\d.]+) s, "
+                      r"warm ([-+][\d.]+) s after the executor's start")  # fmt: skip
 _COMPILED = re.compile(r"kernels compiled in [\d.]+ s by (\d+) processes \((\d+) kernel signatures "
                        r"compiled, (\d+) loaded from an earlier cache")  # fmt: skip
 
@@ -76,6 +85,15 @@ def _workers(log: str) -> dict[int, tuple[int, int]]:
             _WORKER.findall(log)}  # fmt: skip
 
 
+def _prestarted(log: str) -> None:
+    """The workers started before the executor did: ``serve`` spawned them before importing
+    the app (``app.system.prestart``), so their imports ran beside the server's (and on a warm
+    cache their loading too: warm may be before the executor's start as well)."""
+    times = [tuple(map(float, t)) for t in _STARTED.findall(log)]
+    assert len(times) == 2, log
+    assert all(started < 0 and started < imported <= warm for started, imported, warm in times)
+
+
 def _requests() -> dict[str, Any]:
     """In a fresh worker: requests that reach every kernel; then what this process compiled."""
     from engine import M690A, MissionSpec, SimOptions, WindSpec, open_loop_power, simulate_batch
@@ -101,7 +119,7 @@ def test_first_start_compiles_once_and_says_so(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     cache = tmp_path / "numba-cache"  # empty: nothing compiled yet
-    n_compilers = warmup.compile_processes()
+    n_compilers = warmup.compile_processes(min(len(warmup.GROUPS), 2))  # 2 workers
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "cold")
     assert not_ready, "no 503 seen while the kernels compiled"
@@ -127,9 +145,18 @@ def test_first_start_compiles_once_and_says_so(
     assert int(total[0]) == n_compilers and int(total[1]) == sum(c for _, c, _ in groups.values())
     assert int(total[2]) == 0, log  # nothing was in the cache before
     workers = _workers(log)
-    assert len(workers) == 2 and not compiler_pids & set(workers), log
-    for loaded, compiled_by_worker in workers.values():  # every kernel loaded, none compiled
-        assert compiled_by_worker == 0 and loaded > 0, log
+    assert len(workers) == 2 and compiler_pids <= set(workers), log  # the same processes
+    assert (f"each of the {n_compilers} compile processes loads the groups it did not compile "
+            f"and serves as a worker; {2 - n_compilers} more start") in log, log  # fmt: skip
+    for pid, (loaded, compiled_by_worker) in workers.items():  # compiled its groups, loaded
+        assert compiled_by_worker == sum(c for p, c, _ in groups.values() if p == pid), log
+        assert loaded > 0 or n_compilers == 1, log  # ... the others' groups from the cache
+    assert "itself although the cache" not in log, log
+    _prestarted(log)
+    first = {g for g, _, early in _BEGUN.findall(log) if early}  # by the workers serve started,
+    assert first == set(list(warmup.GROUPS)[:n_compilers]), log  # as their first task
+    first_worker = _WORKER.search(log)
+    assert first_worker and log.index("kernels compiled in") < first_worker.start(), log
     (folder,) = [p for p in cache.iterdir() if p.is_dir()]
     (marker_file,) = folder.glob(f"{kernels.MARKER}-*.json")
     marker = json.loads(marker_file.read_text())
@@ -147,6 +174,7 @@ def test_first_start_compiles_once_and_says_so(
     assert all(b["phase"] in ("starting_workers", "loading_kernels") for b in not_ready)
     workers = _workers(log)
     assert len(workers) == 2 and all(c == 0 and n > 0 for n, c in workers.values()), log
+    _prestarted(log)
 
     # A fresh worker on that cache, warmed as the server warms its workers: no request compiles.
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))  # the spawned worker inherits it
