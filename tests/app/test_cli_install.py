@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import re
+import subprocess
 import sys
 import tomllib
 from pathlib import Path
@@ -26,5 +27,17 @@ def test_pyproject_license_is_an_spdx_expression_with_its_file() -> None:
 def test_the_install_puts_the_command_beside_the_interpreter() -> None:
     assert Path(sys.executable).with_name("mission-energy").is_file()
     scripts = importlib.metadata.entry_points(group="console_scripts")
-    assert scripts["mission-energy"].value == "app.cli:main"
+    assert scripts["mission-energy"].value == "app.console:main"
     assert importlib.metadata.metadata("mission-energy")["License-Expression"] == "MIT"
+
+
+def test_the_console_script_imports_nothing_a_spawned_worker_would_redo() -> None:
+    """Each worker ``serve`` spawns re-runs the console script as its ``__mp_main__``, and so
+    imports its entry module: that module must not pull in the CLI (httpx, the schemas)."""
+    code = "import sys, app.console; print(sorted(m for m in sys.modules if m.startswith('app')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT)  # fmt: skip
+    assert out.stdout.strip() == "['app', 'app.console']"
+    probe = subprocess.run([str(Path(sys.executable).with_name("mission-energy")), "--help"],
+                           capture_output=True, text=True)  # fmt: skip
+    assert probe.returncode == 0 and "usage: mission-energy" in probe.stdout
