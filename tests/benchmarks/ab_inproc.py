@@ -12,7 +12,9 @@ The old engine is copied to a temporary folder as the package ``engine_ab_a`` (i
 rewritten), so that it compiles and caches its kernels apart from this checkout's. ``--single``
 times ``simulate`` of the long survey instead (one lane, the scalar path); ``--mc N`` the whole
 ``run_monte_carlo`` of N disturbed long surveys on one thread (turbulence and unpacking
-included).
+included); ``--phase NAME`` one phase of a step (``engine.core.profile.PHASES``: control,
+guidance, derivatives, ...) repeated ``--reps`` times on the same 16 lanes, ns per lane and
+call (the screen for a change that touches one phase only).
 """
 
 from __future__ import annotations
@@ -116,6 +118,36 @@ def mc_call(pkg: str, dt_s: float, runs: int) -> tuple[Any, tuple[Any, ...], int
     return call, (), 1
 
 
+def phase_call(pkg: str, dt_s: float, name: str, reps: int) -> tuple[Any, tuple[Any, ...], int]:
+    """``repeat_phase`` of phase ``name`` in package ``pkg`` on the 16 lanes of
+    :func:`block_args` (as ``bench_kernel_phases.lane_arrays`` lays them out)."""
+    AP = importlib.import_module(f"{pkg}.core.autopilot")
+    L = importlib.import_module(f"{pkg}.core.layout")
+    G = importlib.import_module(f"{pkg}.core.guidance")
+    prof = importlib.import_module(f"{pkg}.core.profile")
+    _f, args, _n = block_args(pkg, dt_s, 1.0)
+    runs, flight = args[0], args[1]
+    W = importlib.import_module(f"{pkg}.core.loop").LANES
+    s = np.ascontiguousarray(runs.state0.T).ravel()
+    vp = np.ascontiguousarray(runs.vp.T).ravel()
+    cmd = np.zeros(7 * W)
+    cmd[: 4 * W] = s[L.S_OMEGA * W : (L.S_OMEGA + 4) * W]
+    ap_in = np.zeros(AP.NP * W)
+    ap_in[AP.P_GAINS * W : (AP.P_GAINS + L.NCHAN * L.NG) * W] = (
+        np.ascontiguousarray(runs.gains.reshape(W, -1).T).ravel())  # fmt: skip
+    ap_in[AP.P_ACCEL * W : (AP.P_ACCEL + 4) * W] = np.ascontiguousarray(runs.accel.T).ravel()
+    gs = np.zeros((W, G.NGS))
+    gs[:, G.G_LEG], gs[:, G.G_HOLD], gs[:, G.G_YAW] = 1.0, -1.0, runs.yaw0
+    code = prof.PHASES.index(name)
+
+    def call() -> None:
+        prof.repeat_phase(code, reps, s.copy(), vp, cmd.copy(), ap_in.copy(),
+                          np.zeros(AP.NMEM * W), gs.copy(), flight.route, runs.wind_mean,
+                          runs.turb, flight.turb_dt, dt_s)  # fmt: skip
+
+    return call, (), reps * W
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--a", type=Path, required=True, help="folder holding the old engine/")
@@ -124,11 +156,15 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=60)
     parser.add_argument("--single", action="store_true")
     parser.add_argument("--mc", type=int, default=0, help="time run_monte_carlo of N runs")
+    parser.add_argument("--phase", default="", help="time one phase (engine.core.profile)")
+    parser.add_argument("--reps", type=int, default=20000, help="calls per --phase timing")
     a = parser.parse_args()
     load_copy(a.a)
     sides = {}
     for name, pkg in (("A", ALIAS), ("B", "engine")):
-        if a.mc:
+        if a.phase:
+            get = phase_call(pkg, a.dt, a.phase, a.reps)
+        elif a.mc:
             get = mc_call(pkg, a.dt, a.mc)
         else:
             get = single_call(pkg, a.dt) if a.single else block_args(pkg, a.dt, a.seconds)
@@ -147,7 +183,9 @@ def main() -> None:
         "pairs": a.pairs,
         "single": a.single,
         "mc_runs": a.mc,
-        "unit": "s per call (CPU)" if whole else "ns per run-step (CPU)",
+        "phase": a.phase,
+        "unit": ("s per call (CPU)" if whole
+                 else "ns per lane and call (CPU)" if a.phase else "ns per run-step (CPU)"),
     }
     for name, (_f, _a, n, times) in sides.items():
         result[f"{name}_best"] = min(times) / n * unit
