@@ -32,7 +32,10 @@ ArduCopter's position controller adds the S-curve's acceleration to its own
 (``AC_PosControl::set_pos_vel_accel``). ``P_TRACK`` + 0..2 are read by the guidance only
 (``engine.core.guidance.guide_timed``): the track scaler's position gain (0: the timed route
 runs on the clock), its filter time constant (s), and 1.0 where the route is an S-curve
-reference whose acceleration is fed forward.
+reference whose acceleration is fed forward. ``P_DINV`` + ``ch``: each channel's
+``1 / (1 + N dt)``, the backward-Euler divisor of its derivative filter, computed once per
+flight by :func:`filter_reciprocals` (the controller period is fixed), so that a controller step
+multiplies instead of dividing twelve times per lane.
 
 ``m`` rows: ``M_PID`` + ``ch * NM + M_*`` the PID memory, ``M_LAST`` + 0..5 the last commanded
 NED velocity and body rates P, Q, R, ``M_OMEGA`` + 0..3 the output rotor speed commands.
@@ -57,7 +60,8 @@ P_SPEED = P_TARGET + 4
 P_CAP = P_SPEED + 1
 P_FF = P_CAP + 1
 P_TRACK = P_FF + 6
-NP = P_TRACK + 3
+P_DINV = P_TRACK + 3
+NP = P_DINV + L.NCHAN
 
 M_PID = 0
 M_LAST = L.NCHAN * L.NM
@@ -76,17 +80,36 @@ def pid_ff(p: np.ndarray, m: np.ndarray, ch: int, err: float, ff: float, dt_s: f
     lo, hi, nf = p[g + L.G_LO * W], p[g + L.G_HI * W], p[g + L.G_N * W]
     k = (M_PID + ch * L.NM) * W + c
     der_mem = m[k + L.M_DER * W]
-    der_new = (der_mem + nf * (err - m[k + L.M_PREV * W])) / (1.0 + nf * dt_s)
+    # (der_mem + nf (err - prev)) / (1 + nf dt), the reciprocal of the divisor stored once
+    # per flight (filter_reciprocals): a multiplication on the cascade's chain, not a division.
+    der_new = (der_mem + nf * (err - m[k + L.M_PREV * W])) * p[(P_DINV + ch) * W + c]
     der = der_new if kd != 0.0 else 0.0
-    m[k + L.M_DER * W] = der_new if kd != 0.0 else der_mem
+    # The filter's memory is written unconditionally: with kd = 0 its value is never used (der
+    # is 0), so the outputs are those of holding it. A store of "new if c else the value
+    # loaded from there" is a conditional store to LLVM, which the vectoriser makes a masked
+    # store (vmaskmovpd, slow on this CPU: 24 of them per 4 lanes made control 20 % slower).
+    m[k + L.M_DER * W] = der_new
     m[k + L.M_PREV * W] = err
     integ = m[k + L.M_INT * W]
     raw = kp * err + integ + kd * der + ff
     out: float = min(max(raw, lo), hi)
     step = ki * err * dt_s
-    # Clamping anti-windup: integrate unless saturated and the step pushes further out.
-    m[k + L.M_INT * W] = integ + step if (out == raw or step * (raw - out) < 0.0) else integ
+    # Clamping anti-windup: integrate unless saturated and the step pushes further out. The
+    # step times 1.0 or 0.0 rather than a select of "integ + step" and "integ" (a conditional
+    # store, above): integ + 0 * step is integ exactly (up to the sign of a zero integrator).
+    windup = 1.0 if (out == raw or step * (raw - out) < 0.0) else 0.0
+    m[k + L.M_INT * W] = integ + step * windup
     return out
+
+
+@njit
+def filter_reciprocals(p: np.ndarray, dt_s: float, W: int) -> None:
+    """Write ``1 / (1 + N dt_s)`` of every channel's derivative filter into the ``P_DINV``
+    rows of ``p`` (after the gains, before the first :func:`control` at period ``dt_s``)."""
+    for ch in range(L.NCHAN):
+        for c in range(W):
+            nf = p[(P_GAINS + ch * L.NG + L.G_N) * W + c]
+            p[(P_DINV + ch) * W + c] = 1.0 / (1.0 + nf * dt_s)
 
 
 @njit

@@ -92,17 +92,23 @@ def follow_lanes(route: np.ndarray, legs: np.ndarray, gs: np.ndarray, s: np.ndar
         along = ((x - ax) * dx + (y - ay) * dy + (z - az) * dz) * inv
         f = min(max(along, 0.0) + look, length) * inv
         point = length < 1e-9  # a leg of no length: the carrot is its end point
-        cx = lb[LB_BX * W + c] if point else ax + f * dx
-        cy = lb[LB_BY * W + c] if point else ay + f * dy
-        cz = lb[LB_BZ * W + c] if point else az + f * dz
+        # The end point loaded whatever ``point`` is: a load inside "x if point else y" is a
+        # conditional load to LLVM, which the vectoriser makes a masked load (vmaskmovpd).
+        bx, by, bz = lb[LB_BX * W + c], lb[LB_BY * W + c], lb[LB_BZ * W + c]
+        cx = bx if point else ax + f * dx
+        cy = by if point else ay + f * dy
+        cz = bz if point else az + f * dz
         ex, ey = cx - x, cy - y
         far = ex * ex + ey * ey > YAW_HOLD_DISTANCE_M * YAW_HOLD_DISTANCE_M  # no hypot call
         lb[LB_FAR * W + c] = 1.0 if far else 0.0
         ap_in[AP.P_TARGET * W + c], ap_in[(AP.P_TARGET + 1) * W + c] = cx, cy
         ap_in[(AP.P_TARGET + 2) * W + c] = cz
         ap_in[AP.P_SPEED * W + c] = speed
-        landing = lb[LB_LAND * W + c] != 0.0 and lb[LB_BZ * W + c] - z < lc[LC_LAND_BELOW * W + c]
-        ap_in[AP.P_CAP * W + c] = lc[LC_LAND_SPEED * W + c] if landing else 1e9
+        # & rather than "and" (whose second test would be a conditional load), and the landing
+        # speed loaded whatever the test gives, for the same reason.
+        landing = (lb[LB_LAND * W + c] != 0.0) & (bz - z < lc[LC_LAND_BELOW * W + c])
+        land_speed = lc[LC_LAND_SPEED * W + c]
+        ap_in[AP.P_CAP * W + c] = land_speed if landing else 1e9
     for c in range(W):  # 3. the yaw: atan2 is a library call, lane by lane where needed
         if lb[LB_FAR * W + c] != 0.0:
             ex = ap_in[AP.P_TARGET * W + c] - s[L.S_X * W + c]

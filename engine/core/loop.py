@@ -175,20 +175,24 @@ def _monitor(s: np.ndarray, ko: np.ndarray, vp: np.ndarray, mon: np.ndarray, t: 
         mon[MON_T_CLAMPED * W + c] += dt_s if beyond else 0.0
         mon[MON_VAIR_MAX * W + c] = max(mon[MON_VAIR_MAX * W + c], airspeed)
         at_cutoff = u_bat <= vp[L.V_CUTOFF_V * W + c]
-        empty = ko[a + L.A_BATT_FAIL * W] == 1.0
+        fail = ko[a + L.A_BATT_FAIL * W]
         t_cut, t_empty = mon[MON_T_CUTOFF * W + c], mon[MON_T_EMPTY * W + c]
-        mon[MON_T_CUTOFF * W + c] = t if (t_cut < 0.0 and at_cutoff) else t_cut
-        mon[MON_T_EMPTY * W + c] = t if (t_empty < 0.0 and empty) else t_empty
+        # max(x, -1.0) is x (-1 until set, then a time >= 0), but not to LLVM: a store of "t
+        # or the value loaded from there" it turns into a conditional store, which stops the
+        # vectoriser or becomes a slow masked store (autopilot.pid_ff).
+        mon[MON_T_CUTOFF * W + c] = t if ((t_cut < 0.0) & at_cutoff) else max(t_cut, -1.0)
+        mon[MON_T_EMPTY * W + c] = t if ((t_empty < 0.0) & (fail == 1.0)) else max(t_empty, -1.0)
         ends = vp[L.V_BATT_ENDS * W + c] != 0.0
         total = 0.0
         for i in range(L.NX):
             total += s[i * W + c]
+        # Bitwise | and & of the tests, not "or" / "and": no branches, so the loop vectorises.
         alert = (
-            total - total != 0.0  # a NaN or an infinity among the states
-            or abs(s[L.S_PHI * W + c]) > ATTITUDE_LIMIT_RAD
-            or abs(s[L.S_THETA * W + c]) > ATTITUDE_LIMIT_RAD
-            or s[L.S_Z * W + c] > GROUND_CRASH_M
-            or (ends and (ko[a + L.A_BATT_FAIL * W] != 0.0 or at_cutoff))
+            (total - total != 0.0)  # a NaN or an infinity among the states
+            | (abs(s[L.S_PHI * W + c]) > ATTITUDE_LIMIT_RAD)
+            | (abs(s[L.S_THETA * W + c]) > ATTITUDE_LIMIT_RAD)
+            | (s[L.S_Z * W + c] > GROUND_CRASH_M)
+            | (ends & ((fail != 0.0) | at_cutoff))
         )
         mon[MON_ALERT * W + c] = 1.0 if alert else 0.0
 
@@ -262,11 +266,12 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
         gs[c, G_LEG], gs[c, G_HOLD], gs[c, G_YAW] = 1.0, -1.0, yaw0[r]
         lc[LC_KP * W + c], lc[LC_SPEED_SCALE * W + c] = gains[r, L.C_X, L.G_KP], landing[r, 2]
         lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
+    dt_c = dt_s * ctrl_every
+    AP.filter_reciprocals(ap_in, dt_c, W)
     wm, tb = _wind_lanes(wind_mean, turb, run, W)
     timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
     legs = leg_table(route)
     lb = np.empty(NLANE_BUF * W)
-    dt_c = dt_s * ctrl_every
     half = 0.5 * dt_s
     sixth = dt_s / 6.0
     n_left = 0

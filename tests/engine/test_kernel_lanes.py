@@ -1,6 +1,7 @@
 """The block kernel's across-lane pieces (issue 15) against the per-lane code they replaced:
 the lookahead follower (``engine.core.follow``), the lane-contiguous wind and the turbulence's
-rotation to NED, equal bit for bit."""
+rotation to NED, equal bit for bit; and the autopilot's PID channel and the per-step monitor
+rewritten without conditional stores (issue 15, fifth round) against main's."""
 
 from __future__ import annotations
 
@@ -22,7 +23,22 @@ from engine.core.follow import (
     leg_table,
 )
 from engine.core.guidance import G_HOLD, G_LEG, G_YAW, NGS, advance, carrot
-from engine.core.loop import _wind_index, _wind_lanes, _wind_step
+from engine.core.loop import (
+    ATTITUDE_LIMIT_RAD,
+    GROUND_CRASH_M,
+    MON_ALERT,
+    MON_IMAX,
+    MON_T_CLAMPED,
+    MON_T_CUTOFF,
+    MON_T_EMPTY,
+    MON_VAIR_MAX,
+    MON_VMIN,
+    NMON,
+    _monitor,
+    _wind_index,
+    _wind_lanes,
+    _wind_step,
+)
 from engine.core.wind import body_to_ned
 
 W = 16
@@ -118,3 +134,121 @@ def test_turbulence_rotation_equals_the_numpy_expressions() -> None:
     np.testing.assert_array_equal(ned[:, 0], cc * body[:, 0] - sc * body[:, 1])
     np.testing.assert_array_equal(ned[:, 1], sc * body[:, 0] + cc * body[:, 1])
     np.testing.assert_array_equal(ned[:, 2], body[:, 2])
+
+
+def _pid_main(p, m, ch, err, ff, dt, c, w):
+    """main 546ad50's ``autopilot.pid_ff``: the filter's memory held where kd = 0, the
+    integrator's update a select, the divisor divided by."""
+    g = (AP.P_GAINS + ch * L.NG) * w + c
+    kp, ki, kd = p[g + L.G_KP * w], p[g + L.G_KI * w], p[g + L.G_KD * w]
+    lo, hi, nf = p[g + L.G_LO * w], p[g + L.G_HI * w], p[g + L.G_N * w]
+    k = (AP.M_PID + ch * L.NM) * w + c
+    der_mem = m[k + L.M_DER * w]
+    der_new = (der_mem + nf * (err - m[k + L.M_PREV * w])) / (1.0 + nf * dt)
+    der = der_new if kd != 0.0 else 0.0
+    m[k + L.M_DER * w] = der_new if kd != 0.0 else der_mem
+    m[k + L.M_PREV * w] = err
+    integ = m[k + L.M_INT * w]
+    raw = kp * err + integ + kd * der + ff
+    out = min(max(raw, lo), hi)
+    step = ki * err * dt
+    m[k + L.M_INT * w] = integ + step if (out == raw or step * (raw - out) < 0.0) else integ
+    return out
+
+
+@pytest.mark.parametrize("kd", [0.0, 0.02])
+def test_pid_equals_mains_division_and_selects(kd: float) -> None:
+    """``pid_ff`` with the stored reciprocal of the filter's divisor and the integrator's
+    update as a product (no conditional stores) gives main's outputs and integrator, bit for
+    bit, through saturation both ways; the filter's memory too where kd != 0."""
+    rng, dt, ch = np.random.default_rng(11), 0.01, L.C_U
+    p = np.zeros(AP.NP)
+    g = AP.P_GAINS + ch * L.NG
+    p[g + L.G_KP], p[g + L.G_KI], p[g + L.G_KD] = 1.3, 0.7, kd
+    p[g + L.G_LO], p[g + L.G_HI], p[g + L.G_N] = -0.5, 0.8, 100.0
+    AP.filter_reciprocals(p, dt, 1)
+    assert p[AP.P_DINV + ch] == 1.0 / (1.0 + 100.0 * dt)
+    m_new, m_ref = np.zeros(AP.NMEM), np.zeros(AP.NMEM)
+    saturated = 0
+    for i in range(400):
+        err = rng.normal(0.0, 0.1) + (2.0 if 100 <= i < 200 else -2.0 if 250 <= i < 300 else 0.0)
+        ff = rng.normal(0.0, 0.1)
+        got = AP.pid_ff(p, m_new, ch, err, ff, dt, 0, 1)
+        want = _pid_main(p, m_ref, ch, err, ff, dt, 0, 1)
+        assert got == want, i
+        k = AP.M_PID + ch * L.NM
+        assert m_new[k + L.M_INT] == m_ref[k + L.M_INT], i
+        assert m_new[k + L.M_PREV] == m_ref[k + L.M_PREV]
+        if kd != 0.0:
+            assert m_new[k + L.M_DER] == m_ref[k + L.M_DER]
+        saturated += got in (-0.5, 0.8)
+    assert 20 < saturated < 380  # both the clamped and the free branch ran
+
+
+def _monitor_main(s, ko, vp, mon, t, dt_s, w):
+    """main 546ad50's ``loop._monitor`` (short-circuit tests, selects of the loaded value)."""
+    for c in range(w):
+        a = L.NX * w + c
+        u_bat, i_bat = ko[a + L.A_UBAT * w], ko[a + L.A_IBAT * w]
+        airspeed = ko[a + L.A_AIRSPEED * w]
+        mon[MON_VMIN * w + c] = min(mon[MON_VMIN * w + c], u_bat)
+        mon[MON_IMAX * w + c] = max(mon[MON_IMAX * w + c], i_bat)
+        beyond = airspeed > vp[L.V_CORR_VMAX * w + c]
+        mon[MON_T_CLAMPED * w + c] += dt_s if beyond else 0.0
+        mon[MON_VAIR_MAX * w + c] = max(mon[MON_VAIR_MAX * w + c], airspeed)
+        at_cutoff = u_bat <= vp[L.V_CUTOFF_V * w + c]
+        empty = ko[a + L.A_BATT_FAIL * w] == 1.0
+        t_cut, t_empty = mon[MON_T_CUTOFF * w + c], mon[MON_T_EMPTY * w + c]
+        mon[MON_T_CUTOFF * w + c] = t if (t_cut < 0.0 and at_cutoff) else t_cut
+        mon[MON_T_EMPTY * w + c] = t if (t_empty < 0.0 and empty) else t_empty
+        ends = vp[L.V_BATT_ENDS * w + c] != 0.0
+        total = sum(float(s[i * w + c]) for i in range(L.NX))  # Python floats: no warnings
+        alert = (
+            total - total != 0.0
+            or abs(s[L.S_PHI * w + c]) > ATTITUDE_LIMIT_RAD
+            or abs(s[L.S_THETA * w + c]) > ATTITUDE_LIMIT_RAD
+            or s[L.S_Z * w + c] > GROUND_CRASH_M
+            or (ends and (ko[a + L.A_BATT_FAIL * w] != 0.0 or at_cutoff))
+        )
+        mon[MON_ALERT * w + c] = 1.0 if alert else 0.0
+
+
+def test_monitor_without_branches_equals_mains() -> None:
+    """The branch-free ``_monitor`` (vectorised) raises the alert and keeps the extremes and
+    the first cut-off / empty times as main's did, lane by lane, over steps."""
+    rng = np.random.default_rng(5)
+    vp = np.zeros(L.NV * W)
+    vp[L.V_CORR_VMAX * W : (L.V_CORR_VMAX + 1) * W] = 12.0
+    vp[L.V_CUTOFF_V * W : (L.V_CUTOFF_V + 1) * W] = 19.8
+    vp[L.V_BATT_ENDS * W : (L.V_BATT_ENDS + 1) * W] = rng.integers(0, 2, W)
+    mon_new, mon_ref = np.zeros(NMON * W), np.zeros(NMON * W)
+    for mon in (mon_new, mon_ref):
+        mon[MON_VMIN * W : (MON_VMIN + 1) * W] = 1e300
+        mon[MON_T_CUTOFF * W : (MON_T_EMPTY + 1) * W] = -1.0
+    alerts = 0
+    for step in range(60):
+        s = rng.normal(0.0, 0.3, L.NX * W)
+        ko = np.zeros((L.NX + L.NA) * W)
+        a = L.NX * W
+        ko[a + L.A_UBAT * W : a + (L.A_UBAT + 1) * W] = rng.uniform(19.0, 25.0, W)
+        ko[a + L.A_IBAT * W : a + (L.A_IBAT + 1) * W] = rng.uniform(0.0, 80.0, W)
+        ko[a + L.A_AIRSPEED * W : a + (L.A_AIRSPEED + 1) * W] = rng.uniform(0.0, 15.0, W)
+        ko[a + L.A_BATT_FAIL * W : a + (L.A_BATT_FAIL + 1) * W] = rng.choice([0.0, 0.0, 1.0, 2.0], W)
+        c = step % W  # one lane per step beyond a limit, in turn
+        kind = step % 5
+        if kind == 1:
+            s[L.S_PHI * W + c] = 1.5
+        elif kind == 2:
+            s[L.S_THETA * W + c] = -1.5
+        elif kind == 3:
+            s[L.S_Z * W + c] = 0.7
+        elif kind == 4:
+            s[(step % L.NX) * W + c] = np.nan if step % 2 else np.inf
+        t = 0.01 * step
+        _monitor(s, ko, vp, mon_new, t, 0.01, W)
+        _monitor_main(s, ko, vp, mon_ref, t, 0.01, W)
+        np.testing.assert_array_equal(mon_new, mon_ref)
+        alerts += int(mon_new[MON_ALERT * W : (MON_ALERT + 1) * W].sum())
+    assert 0 < alerts < 60 * W
+    times = mon_new[MON_T_CUTOFF * W : (MON_T_EMPTY + 1) * W]
+    assert len(set(times.tolist())) > 3  # first times set at several steps
