@@ -184,8 +184,13 @@ def main() -> None:
         "single": a.single,
         "mc_runs": a.mc,
         "phase": a.phase,
-        "unit": ("s per call (CPU)" if whole
-                 else "ns per lane and call (CPU)" if a.phase else "ns per run-step (CPU)"),
+        "unit": (
+            "s per call (CPU)"
+            if whole
+            else "ns per lane and call (CPU)"
+            if a.phase
+            else "ns per run-step (CPU)"
+        ),
     }
     for name, (_f, _a, n, times) in sides.items():
         result[f"{name}_best"] = min(times) / n * unit

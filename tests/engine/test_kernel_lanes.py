@@ -233,7 +233,8 @@ def test_monitor_without_branches_equals_mains() -> None:
         ko[a + L.A_UBAT * W : a + (L.A_UBAT + 1) * W] = rng.uniform(19.0, 25.0, W)
         ko[a + L.A_IBAT * W : a + (L.A_IBAT + 1) * W] = rng.uniform(0.0, 80.0, W)
         ko[a + L.A_AIRSPEED * W : a + (L.A_AIRSPEED + 1) * W] = rng.uniform(0.0, 15.0, W)
-        ko[a + L.A_BATT_FAIL * W : a + (L.A_BATT_FAIL + 1) * W] = rng.choice([0.0, 0.0, 1.0, 2.0], W)
+        fails = rng.choice([0.0, 0.0, 1.0, 2.0], W)
+        ko[a + L.A_BATT_FAIL * W : a + (L.A_BATT_FAIL + 1) * W] = fails
         c = step % W  # one lane per step beyond a limit, in turn
         kind = step % 5
         if kind == 1:
