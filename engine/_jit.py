@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
+import llvmlite.binding as llvm
 import numba
 from numba.core import caching
 
@@ -74,6 +75,17 @@ def cache_dir() -> Path:
 
 
 numba.config.CACHE_DIR = str(cache_dir())  # type: ignore[attr-defined]
+
+#: LLVM's limit on the comparisons its loop vectoriser makes while merging the runtime alias
+#: checks of a loop's pointers into ranges (``-memory-check-merge-threshold``, default 100).
+#: The autopilot's lane loop reads and writes ~150 rows of four arrays: past the default it
+#: stops merging and checks row against row, 204 compare-and-branch pairs (~900 instructions)
+#: per call, before 4 iterations of ~830; merged, 6 (docs/performance.md, 2e). The checks
+#: only decide whether the vector loop may run, so the results do not change. A process-wide
+#: LLVM option, set before the first compile (numba's cache does not record it: the source
+#: hash of this file keys the cache folder, so kernels cached without it are not loaded).
+MEMORY_CHECK_MERGE_THRESHOLD = 10000
+llvm.set_option("", f"-memory-check-merge-threshold={MEMORY_CHECK_MERGE_THRESHOLD}")
 
 #: The lock file of a cache folder (one per folder numba writes in).
 LOCK_NAME = ".index.lock"
