@@ -19,7 +19,7 @@ import numpy as np
 from engine._jit import njit
 from engine.core import layout as L
 from engine.core.battery import EXHAUSTED_MARGIN_AH, open_circuit_voltage, solve_current
-from engine.core.fastmath import fma, sincos
+from engine.core.fastmath import fma, sincos, sincos3
 from engine.core.rotor import forward_flight_corrections, motor_efficiency
 
 
@@ -51,9 +51,13 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
     for c in range(W):
         u, v, w = s[L.S_U * W + c], s[L.S_V * W + c], s[L.S_W * W + c]
         p, q, r = s[L.S_P * W + c], s[L.S_Q * W + c], s[L.S_R * W + c]
-        sphi, cphi = sincos(s[L.S_PHI * W + c])
-        sth, cth = sincos(s[L.S_THETA * W + c])
-        spsi, cpsi = sincos(s[L.S_PSI * W + c])
+        phi, theta, psi = s[L.S_PHI * W + c], s[L.S_THETA * W + c], s[L.S_PSI * W + c]
+        if W == 1:  # a single flight: the three as one 4-wide vector, the same numbers
+            sphi, cphi, sth, cth, spsi, cpsi = sincos3(phi, theta, psi)
+        else:  # lanes: the loop vectoriser widens the scalar polynomial
+            sphi, cphi = sincos(phi)
+            sth, cth = sincos(theta)
+            spsi, cpsi = sincos(psi)
 
         # Body-to-NED rotation T_V (Eq. 3), row-major.
         # Sums of products as fma (engine.core.fastmath): one rounding, the same in both paths.
