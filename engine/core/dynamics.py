@@ -22,9 +22,13 @@ from engine.core.battery import EXHAUSTED_MARGIN_AH, open_circuit_voltage, solve
 from engine.core.fastmath import fma, sincos, sincos3
 from engine.core.rotor import forward_flight_corrections, motor_efficiency
 
+#: Rows of :func:`derivatives`'s ``trig`` scratch: sin and cos of roll, pitch and yaw.
+NTRIG = 6
+
 
 @njit
-def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray, W: int) -> None:
+def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray, trig: np.ndarray,
+                W: int) -> None:  # fmt: skip
     """Write ds/dt and the reported algebraic values of ``W`` runs flown side by side.
 
     Arrays are flat, one row of ``W`` lanes per quantity (element ``row * W + lane``). The loop
@@ -45,19 +49,32 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
         Output: the state derivatives in rows 0 .. NX-1, then the auxiliary values (airspeed,
         thrust, propulsion power, battery voltage and current, motor currents, battery failure
         flag) in rows NX .. NX+NA-1 (``layout.A_*``).
+    trig : ndarray(float, ndim=1), shape (NTRIG * W,)
+        Scratch for the lanes' sines and cosines of roll, pitch and yaw (unused with W = 1).
     W : int
         Number of lanes.
+
+    With lanes, the three ``sincos`` run in a loop of their own before the main one, which
+    reads them back: the same numbers, and the main loop, which holds ~230 values on the
+    stack, no longer carries the polynomials' constants and temporaries (per evaluation and
+    lane 29.6 -> 26.9 ns, docs/performance.md 2e).
     """
+    if W != 1:
+        for c in range(W):
+            sphi, cphi = sincos(s[L.S_PHI * W + c])
+            sth, cth = sincos(s[L.S_THETA * W + c])
+            spsi, cpsi = sincos(s[L.S_PSI * W + c])
+            trig[c], trig[W + c], trig[2 * W + c] = sphi, cphi, sth
+            trig[3 * W + c], trig[4 * W + c], trig[5 * W + c] = cth, spsi, cpsi
     for c in range(W):
         u, v, w = s[L.S_U * W + c], s[L.S_V * W + c], s[L.S_W * W + c]
         p, q, r = s[L.S_P * W + c], s[L.S_Q * W + c], s[L.S_R * W + c]
-        phi, theta, psi = s[L.S_PHI * W + c], s[L.S_THETA * W + c], s[L.S_PSI * W + c]
         if W == 1:  # a single flight: the three as one 4-wide vector, the same numbers
+            phi, theta, psi = s[L.S_PHI], s[L.S_THETA], s[L.S_PSI]
             sphi, cphi, sth, cth, spsi, cpsi = sincos3(phi, theta, psi)
-        else:  # lanes: the loop vectoriser widens the scalar polynomial
-            sphi, cphi = sincos(phi)
-            sth, cth = sincos(theta)
-            spsi, cpsi = sincos(psi)
+        else:  # lanes: from the loop above (the loop vectoriser widened its polynomials)
+            sphi, cphi, sth, cth = trig[c], trig[W + c], trig[2 * W + c], trig[3 * W + c]
+            spsi, cpsi = trig[4 * W + c], trig[5 * W + c]
 
         # Body-to-NED rotation T_V (Eq. 3), row-major.
         # Sums of products as fma (engine.core.fastmath): one rounding, the same in both paths.

@@ -14,7 +14,7 @@ import numpy as np
 from engine._jit import njit
 from engine.core import layout as L
 from engine.core.battery import EXHAUSTED_MARGIN_AH, open_circuit_voltage, solve_current
-from engine.core.dynamics import derivatives
+from engine.core.dynamics import NTRIG, derivatives
 
 #: Why :func:`hover_discharge` stopped.
 END_SOC, END_CUTOFF, END_EMPTY, END_POWER, END_TIME = 0, 1, 2, 3, 4
@@ -33,7 +33,7 @@ def hover_power(vp: np.ndarray) -> float:
         s[L.S_OMEGA + i] = om
         cmd[i] = om
     out = np.zeros(L.NX + L.NA)
-    derivatives(s, vp, cmd, out, 1)
+    derivatives(s, vp, cmd, out, np.zeros(NTRIG), 1)
     return float(out[L.S_ENERGY])
 
 

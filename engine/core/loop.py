@@ -26,7 +26,7 @@ from engine._jit import njit
 from engine.core import autopilot as AP
 from engine.core import layout as L
 from engine.core.autopilot import control
-from engine.core.dynamics import derivatives
+from engine.core.dynamics import NTRIG, derivatives
 from engine.core.follow import (
     LC_KP,
     LC_LAND_BELOW,
@@ -240,6 +240,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     cmd = np.empty(7 * W)  # rotor speed commands (rows 0-3) and wind (rows 4-6)
     n_ko = (L.NX + L.NA) * W
     k1, k2, k3, k4 = np.empty(n_ko), np.empty(n_ko), np.empty(n_ko), np.empty(n_ko)
+    trig = np.empty(NTRIG * W)  # derivatives' scratch
     ap_in = np.zeros(AP.NP * W)  # autopilot inputs and memory (engine.core.autopilot)
     ap_mem = np.zeros(AP.NMEM * W)
     gs = np.zeros((W, NGS))
@@ -298,7 +299,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
             control(s, vp, ap_in, ap_mem, dt_c, W)
             for i in range(4 * W):
                 cmd[i] = ap_mem[AP.M_OMEGA * W + i]
-        derivatives(s, vp, cmd, k1, W)
+        derivatives(s, vp, cmd, k1, trig, W)
         _monitor(s, k1, vp, mon, t, dt_s, W)
         due = n % out_every == 0 or n % L.K_EVERY == 0
         for c in range(W):
@@ -329,13 +330,13 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
             break
         for i in range(L.NX * W):
             tmp[i] = s[i] + half * k1[i]
-        derivatives(tmp, vp, cmd, k2, W)
+        derivatives(tmp, vp, cmd, k2, trig, W)
         for i in range(L.NX * W):
             tmp[i] = s[i] + half * k2[i]
-        derivatives(tmp, vp, cmd, k3, W)
+        derivatives(tmp, vp, cmd, k3, trig, W)
         for i in range(L.NX * W):
             tmp[i] = s[i] + dt_s * k3[i]
-        derivatives(tmp, vp, cmd, k4, W)
+        derivatives(tmp, vp, cmd, k4, trig, W)
         for i in range(L.NX * W):
             s[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         n += 1

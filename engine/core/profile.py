@@ -14,7 +14,7 @@ from engine._jit import njit
 from engine.core import autopilot as AP
 from engine.core import layout as L
 from engine.core.autopilot import control
-from engine.core.dynamics import derivatives
+from engine.core.dynamics import NTRIG, derivatives
 from engine.core.follow import (
     LC_KP,
     LC_LAND_BELOW,
@@ -42,6 +42,7 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
     W = LANES
     n_ko = (L.NX + L.NA) * W
     k1, tmp = np.zeros(n_ko), np.zeros(L.NX * W)
+    trig = np.zeros(NTRIG * W)
     mon = np.zeros(NMON * W)
     legs, lb, lc = leg_table(route), np.zeros(NLANE_BUF * W), np.zeros(NLC * W)
     lc[LC_KP * W : (LC_KP + 1) * W] = 1.0
@@ -54,7 +55,7 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
     for it in range(n):
         t = (it % 1000) * dt_s
         if phase == PH_DERIVATIVES:
-            derivatives(s, vp, cmd, k1, W)
+            derivatives(s, vp, cmd, k1, trig, W)
             total += k1[it % n_ko]
         elif phase == PH_RK4_SUMS:  # the three stage states and the final update of one step
             for i in range(L.NX * W):

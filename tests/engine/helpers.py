@@ -19,7 +19,8 @@ def rates(
     omega = state[L.S_OMEGA : L.S_OMEGA + 4] if omega_cmd is None else omega_cmd
     cmd = np.concatenate([omega, np.asarray(wind_ned, dtype=float)])
     out = np.zeros(L.NX + L.NA)
-    derivatives(np.ascontiguousarray(state, dtype=float), vehicle.to_array(), cmd, out, 1)
+    s = np.ascontiguousarray(state, dtype=float)
+    derivatives(s, vehicle.to_array(), cmd, out, np.zeros(6), 1)
     return out[: L.NX], out[L.NX :]
 
 
