@@ -49,7 +49,7 @@ import numpy as np
 
 from engine._jit import njit
 from engine.core import layout as L
-from engine.core.fastmath import sincos, sincos3
+from engine.core.fastmath import sincos
 
 TWO_PI = 2.0 * math.pi
 
@@ -180,12 +180,9 @@ def control(s: np.ndarray, vp: np.ndarray, p: np.ndarray, m: np.ndarray, dt_s: f
     """
     for c in range(W):
         phi, theta, psi = s[L.S_PHI * W + c], s[L.S_THETA * W + c], s[L.S_PSI * W + c]
-        if W == 1:  # a single flight: one 4-wide sincos (engine.core.fastmath.sincos3)
-            sphi, cphi, sth, cth, spsi, cpsi = sincos3(phi, theta, psi)
-        else:
-            sphi, cphi = sincos(phi)
-            sth, cth = sincos(theta)
-            spsi, cpsi = sincos(psi)
+        sphi, cphi = sincos(phi)
+        sth, cth = sincos(theta)
+        spsi, cpsi = sincos(psi)
         u, v, w = s[L.S_U * W + c], s[L.S_V * W + c], s[L.S_W * W + c]
         x, y, z = s[L.S_X * W + c], s[L.S_Y * W + c], s[L.S_Z * W + c]
         vn = (

@@ -31,7 +31,7 @@ from typing import Any, cast
 import numba
 import numpy as np
 from llvmlite import ir
-from numba.core import cgutils, codegen, types
+from numba.core import codegen, types
 from numba.extending import intrinsic
 
 from engine._jit import njit
@@ -98,73 +98,6 @@ def sincos(x: float) -> tuple[float, float]:
     sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
     cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
     return sin_x, cos_x
-
-
-def _sincos_v4_ir(builder: ir.IRBuilder, x: Any) -> tuple[Any, Any]:
-    """:func:`sincos`'s operations, in the same order, on a ``<4 x double>`` ``x``: LLVM IR."""
-    v4 = x.type
-    mod = builder.module
-    declare = cast(Any, cgutils.get_or_insert_function)
-    fma_v = declare(mod, ir.FunctionType(v4, [v4, v4, v4]), "llvm.fma.v4f64")
-    floor_v = declare(mod, ir.FunctionType(v4, [v4]), "llvm.floor.v4f64")
-
-    def splat(value: float) -> ir.Constant:
-        return ir.Constant(v4, [value] * 4)
-
-    def fma_(a: Any, b: Any, c: Any) -> Any:
-        return builder.call(fma_v, [a, b, c])
-
-    k = builder.call(floor_v, [fma_(x, splat(_TWO_OVER_PI), splat(0.5))])
-    nk = builder.fneg(k)
-    r = fma_(nk, splat(_PIO2_LO), fma_(nk, splat(_PIO2_HI), x))
-    z = builder.fmul(r, r)
-    ps = fma_(z, fma_(z, fma_(z, fma_(z, fma_(z, splat(_S6), splat(_S5)), splat(_S4)),
-                              splat(_S3)), splat(_S2)), splat(_S1))  # fmt: skip
-    pc = fma_(z, fma_(z, fma_(z, fma_(z, fma_(z, splat(_C6), splat(_C5)), splat(_C4)),
-                              splat(_C3)), splat(_C2)), splat(_C1))  # fmt: skip
-    s = fma_(builder.fmul(r, z), ps, r)
-    c = fma_(builder.fmul(z, z), pc, fma_(splat(-0.5), z, splat(1.0)))
-    k_over_4 = builder.call(floor_v, [builder.fmul(k, splat(0.25))])
-    q = builder.fsub(k, builder.fmul(splat(4.0), k_over_4))  # quadrant 0..3
-    q0 = builder.fcmp_ordered("==", q, splat(0.0))
-    q1 = builder.fcmp_ordered("==", q, splat(1.0))
-    q2 = builder.fcmp_ordered("==", q, splat(2.0))
-    ns, nc = builder.fneg(s), builder.fneg(c)
-    sin_x = builder.select(q0, s, builder.select(q1, c, builder.select(q2, ns, nc)))
-    cos_x = builder.select(q0, c, builder.select(q1, ns, builder.select(q2, nc, s)))
-    return sin_x, cos_x
-
-
-@intrinsic
-def _sincos3_llvm(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
-    """(sin a, cos a, sin b, cos b, sin c, cos c): :func:`sincos` of three angles at once, its
-    operations on one 4-wide vector (the fourth lane 0), so the same numbers as three calls."""
-    if not all(isinstance(x, types.Float) for x in (a, b, c)):
-        return None
-    six = types.UniTuple(types.float64, 6)  # type: ignore[no-untyped-call]
-    sig = six(types.float64, types.float64, types.float64)
-
-    def lower(context: Any, builder: ir.IRBuilder, signature: Any, args: Any) -> Any:
-        v4 = ir.VectorType(ir.DoubleType(), 4)
-        x = ir.Constant(v4, [0.0] * 4)
-        for i, (v, ty) in enumerate(zip(args, signature.args, strict=True)):
-            x = builder.insert_element(x, context.cast(builder, v, ty, types.float64),
-                                       ir.Constant(ir.IntType(32), i))  # fmt: skip
-        sin_x, cos_x = _sincos_v4_ir(builder, x)
-        out = []
-        for i in range(3):
-            idx = ir.Constant(ir.IntType(32), i)
-            out += [builder.extract_element(sin_x, idx), builder.extract_element(cos_x, idx)]
-        return context.make_tuple(builder, signature.return_type, out)
-
-    return sig, lower
-
-
-#: ``sincos3(a, b, c)`` = ``(*sincos(a), *sincos(b), *sincos(c))``, the three as one 4-wide
-#: vector: for the single run (W = 1), where nothing else packs them (numba keeps LLVM's SLP
-#: vectoriser off). Inside a lane loop the loop vectoriser needs the scalar :func:`sincos`.
-sincos3 = cast(Callable[[float, float, float], tuple[float, float, float, float, float, float]],
-               _sincos3_llvm)  # fmt: skip
 
 
 _INV_FACTORIAL = (1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0,

@@ -23,7 +23,6 @@ from engine.core.fastmath import (
     exp_neg,
     fma,
     sincos,
-    sincos3,
 )
 
 
@@ -41,29 +40,6 @@ def test_sincos_at_the_quadrant_edges() -> None:
         for x in (k * math.pi / 4, k * math.pi / 2, k * math.pi / 2 + 1e-12):
             s, c = sincos(x)
             assert abs(s - math.sin(x)) < 5e-16 and abs(c - math.cos(x)) < 5e-16
-
-
-@njit
-def _sincos3_and_three_sincos(a: float, b: float, c: float):  # type: ignore[no-untyped-def]
-    s1, c1 = sincos(a)
-    s2, c2 = sincos(b)
-    s3, c3 = sincos(c)
-    return sincos3(a, b, c), (s1, c1, s2, c2, s3, c3)
-
-
-def test_sincos3_is_three_sincos_bit_for_bit() -> None:
-    """The single run's 4-wide sincos of three angles (dynamics, autopilot with W = 1) gives
-    the numbers the lanes' scalar sincos gives (lanes must equal single runs bit for bit)."""
-    rng = np.random.default_rng(3)
-    angles = rng.uniform(-20.0, 20.0, (3000, 3)) * 10.0 ** rng.integers(-9, 3, (3000, 3))
-    edges = [k * math.pi / 4 + d for k in range(-8, 9) for d in (0.0, 1e-12, -1e-12)]
-    angles = np.vstack([angles, np.reshape(edges[: len(edges) // 3 * 3], (-1, 3)),
-                        [[0.0, -0.0, 1e5]]])  # fmt: skip
-    for a, b, c in angles:
-        got, want = _sincos3_and_three_sincos(a, b, c)
-        assert got == want, (a, b, c)
-        # the signs of zeros too
-        assert (np.copysign(1.0, got) == np.copysign(1.0, want)).all()
 
 
 def test_exp_neg_relative_error_over_its_range() -> None:
