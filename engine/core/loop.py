@@ -26,7 +26,7 @@ from engine._jit import njit
 from engine.core import autopilot as AP
 from engine.core import layout as L
 from engine.core.autopilot import control
-from engine.core.dynamics import derivatives
+from engine.core.dynamics import NTRIG, derivatives
 from engine.core.follow import (
     LC_KP,
     LC_LAND_BELOW,
@@ -175,20 +175,24 @@ def _monitor(s: np.ndarray, ko: np.ndarray, vp: np.ndarray, mon: np.ndarray, t: 
         mon[MON_T_CLAMPED * W + c] += dt_s if beyond else 0.0
         mon[MON_VAIR_MAX * W + c] = max(mon[MON_VAIR_MAX * W + c], airspeed)
         at_cutoff = u_bat <= vp[L.V_CUTOFF_V * W + c]
-        empty = ko[a + L.A_BATT_FAIL * W] == 1.0
+        fail = ko[a + L.A_BATT_FAIL * W]
         t_cut, t_empty = mon[MON_T_CUTOFF * W + c], mon[MON_T_EMPTY * W + c]
-        mon[MON_T_CUTOFF * W + c] = t if (t_cut < 0.0 and at_cutoff) else t_cut
-        mon[MON_T_EMPTY * W + c] = t if (t_empty < 0.0 and empty) else t_empty
+        # max(x, -1.0) is x (-1 until set, then a time >= 0), but not to LLVM: a store of "t
+        # or the value loaded from there" it turns into a conditional store, which stops the
+        # vectoriser or becomes a slow masked store (autopilot.pid_ff).
+        mon[MON_T_CUTOFF * W + c] = t if ((t_cut < 0.0) & at_cutoff) else max(t_cut, -1.0)
+        mon[MON_T_EMPTY * W + c] = t if ((t_empty < 0.0) & (fail == 1.0)) else max(t_empty, -1.0)
         ends = vp[L.V_BATT_ENDS * W + c] != 0.0
         total = 0.0
         for i in range(L.NX):
             total += s[i * W + c]
+        # Bitwise | and & of the tests, not "or" / "and": no branches, so the loop vectorises.
         alert = (
-            total - total != 0.0  # a NaN or an infinity among the states
-            or abs(s[L.S_PHI * W + c]) > ATTITUDE_LIMIT_RAD
-            or abs(s[L.S_THETA * W + c]) > ATTITUDE_LIMIT_RAD
-            or s[L.S_Z * W + c] > GROUND_CRASH_M
-            or (ends and (ko[a + L.A_BATT_FAIL * W] != 0.0 or at_cutoff))
+            (total - total != 0.0)  # a NaN or an infinity among the states
+            | (abs(s[L.S_PHI * W + c]) > ATTITUDE_LIMIT_RAD)
+            | (abs(s[L.S_THETA * W + c]) > ATTITUDE_LIMIT_RAD)
+            | (s[L.S_Z * W + c] > GROUND_CRASH_M)
+            | (ends & ((fail != 0.0) | at_cutoff))
         )
         mon[MON_ALERT * W + c] = 1.0 if alert else 0.0
 
@@ -236,6 +240,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     cmd = np.empty(7 * W)  # rotor speed commands (rows 0-3) and wind (rows 4-6)
     n_ko = (L.NX + L.NA) * W
     k1, k2, k3, k4 = np.empty(n_ko), np.empty(n_ko), np.empty(n_ko), np.empty(n_ko)
+    trig = np.empty(NTRIG * W)  # derivatives' scratch
     ap_in = np.zeros(AP.NP * W)  # autopilot inputs and memory (engine.core.autopilot)
     ap_mem = np.zeros(AP.NMEM * W)
     gs = np.zeros((W, NGS))
@@ -262,11 +267,12 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
         gs[c, G_LEG], gs[c, G_HOLD], gs[c, G_YAW] = 1.0, -1.0, yaw0[r]
         lc[LC_KP * W + c], lc[LC_SPEED_SCALE * W + c] = gains[r, L.C_X, L.G_KP], landing[r, 2]
         lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
+    dt_c = dt_s * ctrl_every
+    AP.filter_reciprocals(ap_in, dt_c, W)
     wm, tb = _wind_lanes(wind_mean, turb, run, W)
     timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
     legs = leg_table(route)
     lb = np.empty(NLANE_BUF * W)
-    dt_c = dt_s * ctrl_every
     half = 0.5 * dt_s
     sixth = dt_s / 6.0
     n_left = 0
@@ -293,7 +299,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
             control(s, vp, ap_in, ap_mem, dt_c, W)
             for i in range(4 * W):
                 cmd[i] = ap_mem[AP.M_OMEGA * W + i]
-        derivatives(s, vp, cmd, k1, W)
+        derivatives(s, vp, cmd, k1, trig, W)
         _monitor(s, k1, vp, mon, t, dt_s, W)
         due = n % out_every == 0 or n % L.K_EVERY == 0
         for c in range(W):
@@ -324,13 +330,13 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
             break
         for i in range(L.NX * W):
             tmp[i] = s[i] + half * k1[i]
-        derivatives(tmp, vp, cmd, k2, W)
+        derivatives(tmp, vp, cmd, k2, trig, W)
         for i in range(L.NX * W):
             tmp[i] = s[i] + half * k2[i]
-        derivatives(tmp, vp, cmd, k3, W)
+        derivatives(tmp, vp, cmd, k3, trig, W)
         for i in range(L.NX * W):
             tmp[i] = s[i] + dt_s * k3[i]
-        derivatives(tmp, vp, cmd, k4, W)
+        derivatives(tmp, vp, cmd, k4, trig, W)
         for i in range(L.NX * W):
             s[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         n += 1
