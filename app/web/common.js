@@ -167,7 +167,7 @@ window.fetch = async (input, init = {}) => {
 };
 
 // --- readiness (issue 14): /ready is 503 while the workers start (a first start compiles the
-// kernels: 25-33 s on 2 cores, docs/benchmarks.md); the page says so and polls until the
+// kernels: 24-33 s on 2 cores, docs/benchmarks.md); the page says so and polls until the
 // server is ready. ---------------------------------------------------------------------------
 export const readiness = { ready: false, detail: "" };
 const READY_POLL_MS = 1000;
