@@ -45,12 +45,14 @@ __all__ = [
     "RunInputs",
     "SimOptions",
     "WindSpec",
+    "check_offset",
     "check_shared",
     "nominal_duration_s",
     "prepare_run",
     "result_of",
     "simulate",
     "step_periods",
+    "time_limit_s",
     "turbulence_ned",
 ]
 
@@ -96,14 +98,15 @@ def step_periods(options: SimOptions) -> tuple[int, int]:
 
 def prepare_run(mission: MissionSpec, route: NDArray[np.float64], vehicle: VehicleParams,
              wind: WindSpec, options: SimOptions, initial_offset: NDArray[np.float64] | None,
-             speed_scale: float = 1.0, *, draw_turbulence: bool = True) -> RunInputs:  # fmt: skip
+             speed_scale: float = 1.0, *, draw_turbulence: bool = True,
+             t_max_s: float | None = None) -> RunInputs:  # fmt: skip
     """One run's kernel inputs; ``speed_scale`` multiplies the kernel's route speeds (the
     caller passes the mission and route the run flies, for its time limit and turbulence).
 
     ``draw_turbulence=False`` leaves ``turb`` empty and only plans it (``turb_plan``): the
-    caller fills it where the kernel reads it (``engine.batch``)."""
-    t_max = options.max_flight_time_s or min(nominal_duration_s(route, vehicle) * 2.0 + 120.0,
-                                             FLIGHT_TIME_CAP_S)  # fmt: skip
+    caller fills it where the kernel reads it (``engine.batch``). ``t_max_s``: the run's
+    :func:`time_limit_s`, where the caller has it already."""
+    t_max = time_limit_s(options, route, vehicle) if t_max_s is None else t_max_s
     state0 = initial_state(route, vehicle)
     if options.initial_yaw_rad is not None:
         state0[L.S_PSI] = options.initial_yaw_rad
@@ -156,11 +159,7 @@ def track_scaler(mission: MissionSpec, route: NDArray[np.float64], vehicle: Vehi
 
 def _apply_offset(state0: NDArray[np.float64], offset: NDArray[np.float64]) -> None:
     """Add an :data:`OFFSET_COLUMNS` offset; the NED velocity goes into the body frame."""
-    off = np.asarray(offset, dtype=np.float64)
-    if off.shape != (len(OFFSET_COLUMNS),) or not np.all(np.isfinite(off)):
-        raise InvalidParameterError(
-            "initial_offset", f"needs {len(OFFSET_COLUMNS)} finite values {OFFSET_COLUMNS}"
-        )
+    off = check_offset(offset)
     state0[L.S_X : L.S_Z + 1] += off[0:3]
     state0[L.S_PHI : L.S_PSI + 1] += off[6:9]
     phi, theta, psi = state0[L.S_PHI], state0[L.S_THETA], state0[L.S_PSI]
@@ -220,6 +219,27 @@ def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None
 def check_shared(shared: NDArray[np.float64], size: int) -> None:
     if shared.dtype != np.float64 or shared.ndim != 1 or shared.shape[0] < size:
         raise InvalidParameterError("shared", f"needs a float64 array of at least {size} values")
+
+
+def time_limit_s(options: SimOptions, route: NDArray[np.float64], vehicle: VehicleParams,
+                 nominal_s: float | None = None) -> float:  # fmt: skip
+    """A run's time limit (s): ``options.max_flight_time_s``, else twice the nominal flight
+    (``nominal_s``, default :func:`nominal_duration_s`) plus two minutes, at most
+    :data:`FLIGHT_TIME_CAP_S`."""
+    if options.max_flight_time_s:
+        return options.max_flight_time_s
+    nominal = nominal_duration_s(route, vehicle) if nominal_s is None else nominal_s
+    return min(nominal * 2.0 + 120.0, FLIGHT_TIME_CAP_S)
+
+
+def check_offset(offset: NDArray[np.float64]) -> NDArray[np.float64]:
+    """An :data:`OFFSET_COLUMNS` offset as float64, or :class:`InvalidParameterError`."""
+    off = np.asarray(offset, dtype=np.float64)
+    if off.shape != (len(OFFSET_COLUMNS),) or not np.all(np.isfinite(off)):
+        raise InvalidParameterError(
+            "initial_offset", f"needs {len(OFFSET_COLUMNS)} finite values {OFFSET_COLUMNS}"
+        )
+    return off
 
 
 def nominal_duration_s(route: NDArray[np.float64], vehicle: VehicleParams) -> float:

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import queue
 from collections.abc import Callable, Sequence
@@ -19,13 +20,15 @@ from engine.api import (
     OFFSET_COLUMNS,
     OUTCOMES,
     MissionResult,
-    RunInputs,
     SimOptions,
     WindSpec,
+    check_offset,
     check_shared,
+    nominal_duration_s,
     prepare_run,
     result_of,
     step_periods,
+    time_limit_s,
 )
 from engine.core import layout as L
 from engine.core.inputs import FlightConfig, flight_config, outputs, run_arrays
@@ -33,7 +36,7 @@ from engine.core.loop import LANES, fly, fly_block
 from engine.errors import InvalidParameterError
 from engine.mission import MissionSpec, build_route
 from engine.navigation import flight_route
-from engine.turbulence import NoiseBank, fill_turbulence
+from engine.turbulence import NoiseBank, NoiseNeed, fill_turbulence, noise_need
 from engine.vehicle import VehicleParams
 
 __all__ = ["BatchResult", "simulate_batch", "work_plan"]
@@ -103,29 +106,44 @@ def work_plan(n_runs: int) -> list[tuple[Callable[..., None], int]]:
     return tasks
 
 
-class _Tasks:
-    """The kernel calls of one batch (:func:`work_plan`), each flying its runs from views of
-    the batch's inputs and outputs, with its runs' turbulence made where it flies.
+@dataclass(frozen=True)
+class _Run:
+    """What a task needs to prepare one run in its own thread (:func:`prepare_run`'s
+    arguments, its time limit computed up front)."""
 
-    A task first fills its runs' turbulence (the seeded draws of a :class:`NoiseBank` and the
-    Dryden filter, both without the GIL) into a buffer of its thread, then flies them: while
-    one thread draws or filters, the others fly. The buffers, one per thread (LANES runs x the
-    longest turbulence), are reused from task to task instead of one array of every run's.
-    The kernel sees rows ``r0 ..`` of each array as its runs ``0 ..``, and writes its outputs
-    into the batch's rows and progress slots: the same numbers as one call over every run.
+    mission: MissionSpec
+    route: NDArray[np.float64]
+    vehicle: VehicleParams
+    wind: WindSpec
+    options: SimOptions
+    offset: NDArray[np.float64] | None
+    scale: float
+    t_max_s: float
+
+
+class _Tasks:
+    """The kernel calls of one batch (:func:`work_plan`), each preparing and flying its runs
+    into views of the batch's outputs, with its runs' turbulence made where it flies.
+
+    A task first prepares its runs (:func:`prepare_run`: the gains, the parameter vector,
+    the turbulence filters; Python, but while one thread runs it the others fly: the kernels
+    release the GIL), then fills their turbulence (the seeded draws of a :class:`NoiseBank`
+    and the Dryden filter, both without the GIL) into a buffer of its thread, then flies them,
+    then sets the rows after each run's end to NaN. Every run's inputs are checked (and its
+    time limit and turbulence length known) before the first task starts
+    (:func:`simulate_batch`). The buffers, one per thread (LANES runs x the longest
+    turbulence), are reused from task to task instead of one array of every run's. The kernel
+    writes its outputs into the batch's rows and progress slots from its first run on: the
+    same numbers as one call over every run.
     """
 
-    def __init__(self, runs: list[RunInputs], max_steps: NDArray[np.int64], flight: FlightConfig,
+    def __init__(self, runs: list[_Run], needs: list[NoiseNeed | None],
+                 max_steps: NDArray[np.int64], flight: FlightConfig,
                  out: NDArray[np.float64], summaries: NDArray[np.float64],
                  shared: NDArray[np.float64], slot0: int, workers: int) -> None:  # fmt: skip
-        self.plans = [r.turb_plan for r in runs]
-        self.noise = NoiseBank(self.plans)
-        self.n_turb = max(r.turb_samples for r in runs)
-        self.stacks: tuple[NDArray[np.float64], ...] = (
-            np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
-            np.stack([r.gains for r in runs]), np.stack([r.wind_mean for r in runs]),
-            np.array([r.state0[L.S_PSI] for r in runs]), np.stack([r.accel for r in runs]),
-            np.stack([r.landing for r in runs]))  # fmt: skip
+        self.runs = runs
+        self.noise = NoiseBank(needs)
+        self.n_turb = max(0 if n is None else n.n for n in needs)
         self.max_steps = max_steps
         self.flight, self.out, self.summaries = flight, out, summaries
         self.shared, self.slot0 = shared, slot0
@@ -135,22 +153,32 @@ class _Tasks:
             self.buffers.put(np.empty((0, 0, 3)))  # allocated by the first task that takes it
 
     def fly(self, kernel: Callable[..., None], r0: int) -> None:
-        """Fly the runs of the task (``kernel``, ``r0``) of :func:`work_plan`."""
-        r1 = min(r0 + (LANES if kernel is fly_block else 1), len(self.plans))
+        """Prepare and fly the runs of the task (``kernel``, ``r0``) of :func:`work_plan`."""
+        r1 = min(r0 + (LANES if kernel is fly_block else 1), len(self.runs))
+        runs = [  # the turbulence only planned: filled below, in this thread
+            prepare_run(r.mission, r.route, r.vehicle, r.wind, r.options, r.offset, r.scale,
+                        draw_turbulence=False, t_max_s=r.t_max_s)
+            for r in self.runs[r0:r1]
+        ]  # fmt: skip
         turb = self.buffers.get()
         try:
             if turb.shape[0] < self.lanes:
                 turb = np.empty((self.lanes, self.n_turb, 3))
-            for j, r in enumerate(range(r0, r1)):
-                plan = self.plans[r]
-                fill_turbulence(plan, self.noise.take(plan), turb[j])
-            state0, vp, gains, wind_mean, yaw0, accel, landing = (a[r0:r1] for a in self.stacks)
-            kernel(run_arrays(state0, vp, gains, wind_mean, turb[: r1 - r0], yaw0, accel,
-                              landing, self.max_steps[r0:r1]), self.flight,
+            for j, run in enumerate(runs):
+                fill_turbulence(run.turb_plan, self.noise.take(run.turb_plan), turb[j])
+            kernel(run_arrays(np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
+                              np.stack([r.gains for r in runs]),
+                              np.stack([r.wind_mean for r in runs]), turb[: r1 - r0],
+                              np.array([r.state0[L.S_PSI] for r in runs]),
+                              np.stack([r.accel for r in runs]),
+                              np.stack([r.landing for r in runs]), self.max_steps[r0:r1]),
+                   self.flight,
                    outputs(self.out[r0:r1], self.summaries[r0:r1], self.shared,
                            self.slot0 + r0), 0)  # fmt: skip
         finally:
             self.buffers.put(turb)
+        for i in range(r0, r1):  # the output is np.empty: NaN after each run's last row
+            self.out[i, int(self.summaries[i, L.Y_N_OUT]) :] = np.nan
 
 
 def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
@@ -231,25 +259,35 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
     per_run = [options if initial_socs is None else replace(options, initial_soc=float(x))
                for x in socs]  # fmt: skip (SimOptions validates each SOC)
     routes = [route] if cruise_speeds is None else [build_route(m) for m in missions]
-    runs = [  # the turbulence only planned: each task fills its runs' (_Tasks.fly)
-        prepare_run(m, routes[min(i, len(routes) - 1)], v, w, o, off, scale,
-                    draw_turbulence=False)
-        for i, (m, scale, v, w, o, off) in enumerate(
-            zip(missions, scales, vehicles, winds, per_run, offsets, strict=True))
-    ]  # fmt: skip
+    # Checked and sized here, before any task starts: each run's offset, time limit (the
+    # nominal flight once per route and vertical limits) and turbulence length. The tasks
+    # prepare the runs themselves (_Tasks.fly), in their threads.
+    if initial_offsets is not None:
+        offsets = [check_offset(off) for off in offsets]  # type: ignore[arg-type]
+    nominal: dict[tuple[int, float, float], float] = {}
+    runs: list[_Run] = []
+    for i, (m, scale, v, w, o, off) in enumerate(
+            zip(missions, scales, vehicles, winds, per_run, offsets, strict=True)):  # fmt: skip
+        run_route = routes[min(i, len(routes) - 1)]
+        key = (min(i, len(routes) - 1), v.autopilot.max_climb_m_s, v.autopilot.max_descent_m_s)
+        if not o.max_flight_time_s and key not in nominal:
+            nominal[key] = nominal_duration_s(run_route, v)
+        t_max = time_limit_s(o, run_route, v, nominal.get(key))
+        runs.append(_Run(m, run_route, v, w, o, off, scale, t_max))
+    needs = [noise_need(r.wind, r.t_max_s) for r in runs]
     ctrl_every, out_every = step_periods(options)
     if shared is None:
         shared, shared_offset = np.zeros(n_runs + 1), 0
     if shared_offset < 0:
         raise InvalidParameterError("shared_offset", f"must be >= 0, got {shared_offset}")
     check_shared(shared, shared_offset + n_runs + 1)
-    max_steps = np.array([r.max_steps for r in runs], dtype=np.int64)
+    max_steps = np.array([math.ceil(r.t_max_s / r.options.dt_s) for r in runs], dtype=np.int64)
     rows = int(max_steps.max()) // out_every + 2
-    out = np.full((n_runs, rows, L.NOUT), np.nan)
+    out = np.empty((n_runs, rows, L.NOUT))  # each task sets its runs' rows after the end to NaN
     summaries = np.zeros((n_runs, L.NY))
     tasks = work_plan(n_runs)
     workers = min(len(tasks), threads or os.cpu_count() or 1)
-    flights = _Tasks(runs, max_steps, flight_config(
+    flights = _Tasks(runs, needs, max_steps, flight_config(
         route, mission.lookahead_m, mission.waypoint_radius_m, winds[0].turbulence_dt_s,
         options.dt_s, ctrl_every, out_every), out, summaries, shared, 1 + shared_offset,
         workers)  # fmt: skip
@@ -263,8 +301,6 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
             for done in [pool.submit(flights.fly, kernel, r0) for kernel, r0 in tasks]:
                 done.result()
     n_rows = summaries[:, L.Y_N_OUT].astype(np.int64)
-    for i in range(n_runs):
-        out[i, n_rows[i] :] = np.nan
     charge_ah = summaries[:, L.Y_CHARGE] / 3600.0
     capacity = np.array([v.battery_capacity_ah for v in vehicles])
     return BatchResult(

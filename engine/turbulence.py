@@ -14,6 +14,7 @@ import math
 import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +27,7 @@ from engine.wind import PAPER_TURBULENCE_SEEDS, WindSpec
 __all__ = [
     "PAPER_TURBULENCE_SEEDS",
     "NoiseBank",
+    "NoiseNeed",
     "TurbulencePlan",
     "cached_noise",
     "fill_turbulence",
@@ -34,6 +36,24 @@ __all__ = [
 ]
 
 NoiseCache = dict[tuple[int, ...], NDArray[np.float64]]
+
+
+class NoiseNeed(NamedTuple):
+    """The white noise one run's turbulence needs: its seed triple and its sample count
+    (:func:`noise_need`; a :class:`TurbulencePlan` has the same two fields)."""
+
+    seeds: tuple[int, int, int]
+    n: int
+
+
+def noise_need(wind: WindSpec, duration_s: float) -> NoiseNeed | None:
+    """The seeds and sample count of the turbulence of a ``duration_s`` flight in ``wind``
+    (None without turbulence): what :func:`turbulence_plan` plans, without the filters, so
+    that a batch can size its buffers and its :class:`NoiseBank` before planning its runs."""
+    if not wind.turbulence or wind.speed_m_s <= 0.0:
+        return None
+    seeds = (int(wind.seeds[0]), int(wind.seeds[1]), int(wind.seeds[2]))
+    return NoiseNeed(seeds, math.ceil(duration_s / wind.turbulence_dt_s) + 2)
 
 
 @dataclass(frozen=True)
@@ -54,7 +74,8 @@ class TurbulencePlan:
 def turbulence_plan(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float64],
                     duration_s: float) -> TurbulencePlan | None:  # fmt: skip
     """The plan of the turbulence :func:`turbulence_ned` returns; None without turbulence."""
-    if not wind.turbulence or wind.speed_m_s <= 0.0:
+    need = noise_need(wind, duration_s)
+    if need is None:
         return None
     altitude = wind.turbulence_altitude_m
     if altitude is None:
@@ -65,8 +86,7 @@ def turbulence_plan(wind: WindSpec, mission: MissionSpec, route: NDArray[np.floa
     lengths, sigmas = dryden_scales(altitude, wind.speed_m_s)
     ad, ld, c, l0 = dryden_filters(lengths, sigmas, airspeed, wind.turbulence_dt_s)
     chi = wind.from_azimuth_rad + math.pi  # the direction the wind blows towards
-    seeds = (int(wind.seeds[0]), int(wind.seeds[1]), int(wind.seeds[2]))
-    return TurbulencePlan(seeds=seeds, n=math.ceil(duration_s / wind.turbulence_dt_s) + 2,
+    return TurbulencePlan(seeds=need.seeds, n=need.n,
                           ad=ad, ld=ld, c=c, l0=l0, cos_chi=math.cos(chi),
                           sin_chi=math.sin(chi))  # fmt: skip
 
@@ -133,7 +153,7 @@ class NoiseBank:
     run has taken it (:meth:`take`); the draws release the GIL, so they overlap other threads.
     """
 
-    def __init__(self, plans: Iterable[TurbulencePlan | None]) -> None:
+    def __init__(self, plans: Iterable[TurbulencePlan | NoiseNeed | None]) -> None:
         self._rows: dict[tuple[int, int, int], int] = {}
         self._users: dict[tuple[int, int, int], int] = {}
         for p in plans:
