@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -141,6 +142,33 @@ def test_batch_input_errors_name_the_field() -> None:
     with pytest.raises(InvalidParameterError, match="shared"):
         simulate_batch(SHORT_TRIANGLE.mission, [M690A] * 2, [WindSpec()] * 2, FAST,
                        shared=np.zeros(2))  # fmt: skip
+
+
+def test_a_bad_run_late_in_a_batch_raises_before_any_run_flies() -> None:
+    """The tasks prepare their own runs in their threads: every run's inputs are still checked
+    before the first kernel starts (a bad offset at run 90 of 100: no run wrote progress)."""
+    offsets = np.zeros((100, len(OFFSET_COLUMNS)))
+    offsets[90, 3] = np.nan
+    shared = np.zeros(101)
+    with pytest.raises(InvalidParameterError, match="initial_offset"):
+        simulate_batch(SHORT_TRIANGLE.mission, [M690A] * 100, [WindSpec()] * 100, FAST,
+                       initial_offsets=offsets, shared=shared, threads=2)  # fmt: skip
+    assert not shared.any()
+
+
+def test_runs_of_other_vertical_limits_get_their_own_time_limit() -> None:
+    """The nominal flight (the time limit's base) is computed once per route and vertical
+    limits: a slow-climbing run after a normal one keeps its own, longer limit, and completes
+    as it does alone (with the normal run's limit it would run out of time)."""
+    slow = M690A.with_changes(autopilot=replace(M690A.autopilot, max_climb_m_s=0.1,
+                                                max_descent_m_s=0.1))  # fmt: skip
+    vehicles, winds = [M690A, slow], [WindSpec(), WindSpec()]
+    batch = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST)
+    for i in range(2):
+        alone = simulate(SHORT_TRIANGLE.mission, vehicles[i], winds[i], FAST)
+        assert batch.outcomes[i] == alone.outcome == "completed"
+        assert batch.energy_j[i] == alone.energy_j
+    assert batch.flight_time_s[1] > 2.0 * batch.flight_time_s[0] + 120.0
 
 
 def test_shared_offset_places_the_runs_progress() -> None:
