@@ -162,10 +162,22 @@ class _Tasks:
         ]  # fmt: skip
         turb = self.buffers.get()
         try:
-            if turb.shape[0] < self.lanes:
+            fresh = turb.shape[0] < self.lanes
+            if fresh:
                 turb = np.empty((self.lanes, self.n_turb, 3))
+            buffer = turb
+
+            def touch() -> None:
+                # A fresh buffer's first writes are page faults (measured here: a long-survey
+                # run's fill 4.2 ms into fresh memory, 0.7 ms into written memory,
+                # docs/performance.md §5b): taken while another thread draws the noise this
+                # one waits for, instead of idling.
+                if fresh:
+                    buffer.fill(0.0)
+
             for j, run in enumerate(runs):
-                fill_turbulence(run.turb_plan, self.noise.take(run.turb_plan), turb[j])
+                fill_turbulence(run.turb_plan, self.noise.take(run.turb_plan, touch), turb[j])
+                fresh = False
             kernel(run_arrays(np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
                               np.stack([r.gains for r in runs]),
                               np.stack([r.wind_mean for r in runs]), turb[: r1 - r0],

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -163,16 +163,27 @@ class NoiseBank:
         self._locks = {key: threading.Lock() for key in self._rows}
         self._noise: dict[tuple[int, int, int], NDArray[np.float64]] = {}
 
-    def take(self, plan: TurbulencePlan | None) -> NDArray[np.float64] | None:
-        """The noise of ``plan``'s seeds (None for no plan); each run takes it once."""
+    def take(self, plan: TurbulencePlan | None, while_waiting: Callable[[], None] | None = None,
+             ) -> NDArray[np.float64] | None:  # fmt: skip
+        """The noise of ``plan``'s seeds (None for no plan); each run takes it once.
+
+        ``while_waiting``: called (once) when another thread holds the triple's lock (it is
+        drawing it), before waiting for it: work for a thread that would otherwise idle."""
         if plan is None:
             return None
         key = plan.seeds
-        with self._locks[key]:
+        lock = self._locks[key]
+        if not lock.acquire(blocking=False):
+            if while_waiting is not None:
+                while_waiting()
+            lock.acquire()
+        try:
             noise = self._noise.get(key)
             if noise is None:
                 noise = self._noise[key] = draw_noise(key, self._rows[key])
             self._users[key] -= 1
             if self._users[key] == 0:
                 del self._noise[key]  # the array lives on while its last run reads it
+        finally:
+            lock.release()
         return noise
