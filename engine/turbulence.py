@@ -149,8 +149,11 @@ def cached_noise(seeds: tuple[int, int, int], n: int,
 
 class NoiseBank:
     """The white noise of a batch's runs, for threads to share: each seed triple drawn once,
-    as long as its longest run needs, by the first thread that asks, and dropped once its last
-    run has taken it (:meth:`take`); the draws release the GIL, so they overlap other threads.
+    as long as its longest run needs, and dropped once its last run has taken it
+    (:meth:`take`). The triple's three streams are drawn one by one, each by the first
+    thread that finds it undrawn and free, so two threads that want the same triple at once
+    draw its streams in parallel (the draws release the GIL): the same numbers as
+    :func:`draw_noise`.
     """
 
     def __init__(self, plans: Iterable[TurbulencePlan | NoiseNeed | None]) -> None:
@@ -160,30 +163,46 @@ class NoiseBank:
             if p is not None:
                 self._rows[p.seeds] = max(self._rows.get(p.seeds, 0), p.n)
                 self._users[p.seeds] = self._users.get(p.seeds, 0) + 1
-        self._locks = {key: threading.Lock() for key in self._rows}
+        self._lock = threading.Lock()  # guards the dictionaries
+        #: Per triple, one lock per stream, held while that stream is drawn.
+        self._locks = {key: tuple(threading.Lock() for _ in range(3)) for key in self._rows}
+        self._drawn: dict[tuple[int, int, int], list[bool]] = {k: [False] * 3 for k in self._rows}
         self._noise: dict[tuple[int, int, int], NDArray[np.float64]] = {}
 
     def take(self, plan: TurbulencePlan | None, while_waiting: Callable[[], None] | None = None,
              ) -> NDArray[np.float64] | None:  # fmt: skip
         """The noise of ``plan``'s seeds (None for no plan); each run takes it once.
 
-        ``while_waiting``: called (once) when another thread holds the triple's lock (it is
-        drawing it), before waiting for it: work for a thread that would otherwise idle."""
+        ``while_waiting``: called (once) when another thread is drawing a stream of the
+        triple, before waiting for it: work for a thread that would otherwise idle."""
         if plan is None:
             return None
         key = plan.seeds
-        lock = self._locks[key]
-        if not lock.acquire(blocking=False):
-            if while_waiting is not None:
-                while_waiting()
-            lock.acquire()
-        try:
+        with self._lock:
             noise = self._noise.get(key)
             if noise is None:
-                noise = self._noise[key] = draw_noise(key, self._rows[key])
+                noise = self._noise[key] = np.empty((3, self._rows[key] + 1, 2))
+        locks, drawn = self._locks[key], self._drawn[key]
+        busy = [i for i in range(3) if not self._draw(key, i, noise, locks[i], drawn, False)]
+        if busy and while_waiting is not None:
+            while_waiting()
+        for i in busy:
+            self._draw(key, i, noise, locks[i], drawn, True)
+        with self._lock:
             self._users[key] -= 1
             if self._users[key] == 0:
                 del self._noise[key]  # the array lives on while its last run reads it
+        return noise
+
+    def _draw(self, key: tuple[int, int, int], i: int, noise: NDArray[np.float64],
+              lock: threading.Lock, drawn: list[bool], wait: bool) -> bool:  # fmt: skip
+        """Draw stream ``i`` unless drawn; False if another thread holds it (``wait``: wait)."""
+        if not lock.acquire(blocking=wait):
+            return False
+        try:
+            if not drawn[i]:  # as draw_noise: RandomState(seed) filled in order
+                noise[i] = np.random.RandomState(key[i]).standard_normal((noise.shape[1], 2))
+                drawn[i] = True
         finally:
             lock.release()
-        return noise
+        return True

@@ -258,3 +258,26 @@ def test_noise_bank_draws_each_seed_triple_once_as_long_as_its_longest_run() -> 
     np.testing.assert_array_equal(first[:, : short.n + 1], draw_noise((1, 2, 3), short.n))
     assert bank.take(long) is first  # drawn once
     np.testing.assert_array_equal(bank.take(other), draw_noise((4, 5, 6), other.n))
+
+
+def test_noise_bank_gives_a_waiting_thread_work_while_another_draws() -> None:
+    """``take(plan, while_waiting)`` draws the streams nobody else is drawing, calls
+    ``while_waiting`` while another thread holds one (the test holds stream 1's lock), then
+    waits for it: the same noise as :func:`draw_noise`; uncontended, no call."""
+    wind = WindSpec(speed_m_s=5.0, turbulence=True, seeds=(7, 8, 9))
+    plan = turbulence_plan(wind, SHORT_TRIANGLE.mission, np.full((2, 8), -30.0), 10.0)
+    bank = NoiseBank([plan, plan])
+    got: list[np.ndarray] = []
+    waiting = threading.Event()
+    lock = bank._locks[plan.seeds][1]
+    lock.acquire()
+    worker = threading.Thread(target=lambda: got.append(bank.take(plan, waiting.set)))
+    worker.start()
+    assert waiting.wait(10.0)
+    assert not got  # still waiting for stream 1
+    lock.release()
+    worker.join(10.0)
+    np.testing.assert_array_equal(got[0], draw_noise((7, 8, 9), plan.n))
+    calls: list[int] = []
+    assert bank.take(plan, lambda: calls.append(0)) is got[0]
+    assert calls == []
