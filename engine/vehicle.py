@@ -227,11 +227,11 @@ class VehicleParams:
                 raise InvalidParameterError("battery", "must be a pack (chemistry, cells ...)")
             for name, value in pack_fields(self.battery).items():
                 object.__setattr__(self, name, value)
-        for f in fields(self):
-            value = getattr(self, f.name)
+        for name in _FIELD_NAMES:
+            value = getattr(self, name)
             is_number = isinstance(value, float | int) and not isinstance(value, bool)
             if is_number and not math.isfinite(value):
-                raise InvalidParameterError(f.name, f"must be a finite number, got {value}")
+                raise InvalidParameterError(name, f"must be a finite number, got {value}")
         for name in ("efficiency_coefficients", "fuselage_moment_coefficients"):
             for i, value in enumerate(getattr(self, name)):
                 if not math.isfinite(value):
@@ -243,8 +243,10 @@ class VehicleParams:
         self._check_consistency()
 
     def _check_consistency(self) -> None:
-        inertia = self.inertia_tensor()
-        if np.any(np.linalg.eigvalsh(inertia) <= 0.0):
+        # Without products of inertia the eigenvalues are the diagonal, which _BOUNDS keeps
+        # positive: numpy.linalg only for a full tensor (a Monte-Carlo validates every run).
+        diagonal = self.ixy_kg_m2 == 0.0 and self.ixz_kg_m2 == 0.0 and self.iyz_kg_m2 == 0.0
+        if not diagonal and np.any(np.linalg.eigvalsh(self.inertia_tensor()) <= 0.0):
             raise InvalidParameterError("ixx_kg_m2", "the inertia tensor is not positive definite")
         if self.rotor_speed_min_rpm >= self.rotor_speed_max_rpm:
             raise InvalidParameterError("rotor_speed_min_rpm", "must be below rotor_speed_max_rpm")
@@ -376,6 +378,10 @@ class VehicleParams:
             if key in values:
                 values[key] = tuple(float(x) for x in values[key])
         return cls(**values)
+
+
+#: The fields' names, in order (``__post_init__`` checks each; ``fields()`` per call is slow).
+_FIELD_NAMES = tuple(f.name for f in fields(VehicleParams))
 
 
 def _pack_from_dict(data: dict[str, Any]) -> PackSpec:

@@ -190,3 +190,26 @@ def test_runs_flown_side_by_side_replay_alone() -> None:
         alone = simulate(SHORT_TRIANGLE.mission, vehicle, wind, FAST, initial_offset=offset)
         assert alone.energy_j == mc.result("energy_j")[k], k
         assert alone.flight_time_s == mc.result("flight_time_s")[k], k
+
+
+def test_a_bad_run_late_in_a_monte_carlo_raises_before_any_run_flies() -> None:
+    """Every run's inputs are checked before the first flies: with a run k >= 48 of 100 the
+    first whose drawn mass cannot hover (too heavy, or so light that the rotors idle), the
+    call raises naming the parameter and no run
+    wrote progress."""
+    def first_bad(seed: int) -> int | None:
+        spec = MonteCarloSpec(runs=100, seed=seed, disturbances=Disturbances(mass_kg=Normal(0, 2)))
+        for k, row in enumerate(draw_runs(spec, M690A, WindSpec()).values):
+            try:
+                run_inputs(M690A, WindSpec(), row, 0)
+            except InvalidParameterError:
+                return k
+        return None
+
+    seed = next(s for s in range(2000) if (first_bad(s) or 0) >= 48)
+    spec = MonteCarloSpec(runs=100, seed=seed, disturbances=Disturbances(mass_kg=Normal(0, 2)))
+    shared = np.zeros(101)
+    with pytest.raises(InvalidParameterError, match=r"disturbances\.(mass_kg|rotor_speed_min)"):
+        run_monte_carlo(SHORT_TRIANGLE.mission, M690A, WindSpec(), FAST, spec, threads=2,
+                        shared=shared)  # fmt: skip
+    assert not shared.any()
