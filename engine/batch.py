@@ -168,8 +168,8 @@ class _Tasks:
             buffer = turb
 
             def touch() -> None:
-                # A fresh buffer's first writes are page faults (measured here: a long-survey
-                # run's fill 4.2 ms into fresh memory, 0.7 ms into written memory,
+                # A fresh buffer's first writes are page faults (a long-survey run's fill
+                # 1-4 ms into fresh memory against 0.65 ms into written memory here,
                 # docs/performance.md §5b): taken while another thread draws the noise this
                 # one waits for, instead of idling.
                 if fresh:

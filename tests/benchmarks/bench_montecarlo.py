@@ -21,9 +21,13 @@ stage functions wrapped (the kernels ``fly_block`` and ``fly``, ``prepare_run``,
 ``simulate_batch``), each call's thread, wall interval and thread CPU time recorded; it prints
 what the main thread did before the first kernel started and after the last ended (serial:
 nothing else runs then), the per-stage totals by thread, and each thread's kernel calls in
-order (is the end balanced?). It works on an older engine too (``PYTHONPATH`` as above).
+order (is the end balanced?), and ``before_first_kernel``: per stage and thread, the calls
+that started before the first kernel, their first start and last end (s). It works on an older
+engine too (``PYTHONPATH`` as above).
 ``--turbulence`` times the Dryden filter of one long-survey run (the first run's plan): the
-one-pass ``dryden_ned`` against ``dryden_series`` then ``body_to_ned``, best of 30, thread CPU.
+one-pass ``dryden_ned`` against ``dryden_series`` then ``body_to_ned``, best of 30, thread CPU,
+and into a fresh 16-run buffer (page faults). ``--inputs`` times the Monte-Carlo's main-thread
+checks of 100 runs' inputs (``draw_runs``, ``RunTable.inputs``, ``band_grid``), best of 5.
 """
 
 from __future__ import annotations
@@ -198,7 +202,19 @@ def stage_profile(runs: int, dt_s: float, threads: int) -> dict[str, object]:
     for tid, _stage, a, b, c in sorted(kernels, key=lambda r: r[2]):
         per_thread.setdefault(str(tid), []).append([round(a - first, 3), round(b - first, 3),
                                                     round(c, 3)])  # fmt: skip
+    # Timeline up to the first kernel: per thread and stage, the calls that started before
+    # it, and the first start and last end of those (s from the call's start).
+    early: dict[str, list[float]] = {}
+    names: dict[int, str] = {main: "main"}
+    for tid, stage, a, b, _c in sorted(rec, key=lambda r: r[2]):
+        if a <= first:
+            who = names.setdefault(tid, f"worker {len(names)}")
+            row = early.setdefault(f"{stage} ({who})", [0, a - t0, b - t0])
+            row[0] += 1
+            row[1], row[2] = min(row[1], a - t0), max(row[2], b - t0)
     return {"runs": runs, "dt_s": dt_s, "threads": threads, "wall_s": wall, "cpu_s": cpu,
+            "before_first_kernel": {k: [int(v[0]), round(v[1], 4), round(v[2], 4)]
+                                    for k, v in sorted(early.items(), key=lambda kv: kv[1][1])},
             "serial_before_first_kernel_s": first - t0, "kernels_first_to_last_s": last - first,
             "serial_after_last_kernel_s": t0 + wall - last,
             "stages": {k: {"calls": v[0], "wall_s": v[1], "thread_cpu_s": v[2]}
@@ -206,6 +222,23 @@ def stage_profile(runs: int, dt_s: float, threads: int) -> dict[str, object]:
             "kernel_calls_per_thread": list(per_thread.values()),  # [start, end, cpu] each
             "energy_mean_j": float(result.result("energy_j").mean()),  # type: ignore[attr-defined]
             "load_before": load_before, "load_after": os.getloadavg()[0]}  # fmt: skip
+
+
+def inputs_ms(reps: int = 5) -> dict[str, float]:
+    """Best thread CPU (ms) of the main thread's checks before ``simulate_batch`` in a
+    100-run Monte-Carlo: the draws, every run's inputs (``RunTable.inputs``: each vehicle
+    validated) and the band grid."""
+    from engine.montecarlo import band_grid, draw_runs
+
+    spec, options = SCENARIO.spec(runs=100), SimOptions(dt_s=0.01)
+    times = []
+    for _ in range(reps):
+        c0 = time.thread_time()
+        table = draw_runs(spec, M690A, SCENARIO.wind, 100)
+        [table.inputs(k) for k in range(100)]
+        band_grid(SCENARIO.mission, M690A, options)
+        times.append(time.thread_time() - c0)
+    return {"mc100_inputs_ms": min(times) * 1e3, "load_average": os.getloadavg()[0]}
 
 
 def turbulence_filter_ms(reps: int = 30) -> dict[str, float]:
@@ -242,6 +275,18 @@ def turbulence_filter_ms(reps: int = 30) -> dict[str, float]:
            "dryden_ned_ms": best(lambda: dryden_ned(*f, plan.cos_chi, plan.sin_chi, new)),
            "load_average": os.getloadavg()[0]}  # fmt: skip
     assert np.array_equal(old, new)
+    # Into fresh memory, as a batch's first task per thread fills its buffer of 16 runs (44 MB
+    # for the long survey: a fresh mapping each time): the first write of each page is a page
+    # fault. Per run, the median of 5 buffers.
+    fresh = []
+    for _ in range(5):
+        target = np.empty((16, plan.n, 3))
+        c0 = time.thread_time()
+        for j in range(16):
+            dryden_ned(*f, plan.cos_chi, plan.sin_chi, target[j])
+        fresh.append((time.thread_time() - c0) / 16)
+        del target
+    out["dryden_ned_fresh_memory_ms"] = float(np.median(fresh)) * 1e3
     return out
 
 
@@ -261,9 +306,14 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--stages", type=float, metavar="DT", help="time the stages at step DT")
     parser.add_argument("--turbulence", action="store_true", help="time the Dryden filter")
+    parser.add_argument("--inputs", action="store_true",
+                        help="time the Monte-Carlo's checks of its runs' inputs")
     args = parser.parse_args()
     if args.turbulence:
         print(json.dumps(turbulence_filter_ms()))
+        return
+    if args.inputs:
+        print(json.dumps(inputs_ms()))
         return
     if args.stages:
         print(json.dumps(stage_profile(args.runs, args.stages, args.threads)))
