@@ -275,7 +275,7 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
     # nominal flight once per route and vertical limits) and turbulence length. The tasks
     # prepare the runs themselves (_Tasks.fly), in their threads.
     if initial_offsets is not None:
-        offsets = [check_offset(off) for off in offsets]  # type: ignore[arg-type]
+        offsets = [check_offset(off) for off in initial_offsets]
     nominal: dict[tuple[int, float, float], float] = {}
     runs: list[_Run] = []
     for i, (m, scale, v, w, o, off) in enumerate(
