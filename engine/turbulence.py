@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +27,7 @@ from engine.wind import PAPER_TURBULENCE_SEEDS, WindSpec
 __all__ = [
     "PAPER_TURBULENCE_SEEDS",
     "NoiseBank",
+    "NoiseNeed",
     "TurbulencePlan",
     "cached_noise",
     "fill_turbulence",
@@ -34,6 +36,24 @@ __all__ = [
 ]
 
 NoiseCache = dict[tuple[int, ...], NDArray[np.float64]]
+
+
+class NoiseNeed(NamedTuple):
+    """The white noise one run's turbulence needs: its seed triple and its sample count
+    (:func:`noise_need`; a :class:`TurbulencePlan` has the same two fields)."""
+
+    seeds: tuple[int, int, int]
+    n: int
+
+
+def noise_need(wind: WindSpec, duration_s: float) -> NoiseNeed | None:
+    """The seeds and sample count of the turbulence of a ``duration_s`` flight in ``wind``
+    (None without turbulence): what :func:`turbulence_plan` plans, without the filters, so
+    that a batch can size its buffers and its :class:`NoiseBank` before planning its runs."""
+    if not wind.turbulence or wind.speed_m_s <= 0.0:
+        return None
+    seeds = (int(wind.seeds[0]), int(wind.seeds[1]), int(wind.seeds[2]))
+    return NoiseNeed(seeds, math.ceil(duration_s / wind.turbulence_dt_s) + 2)
 
 
 @dataclass(frozen=True)
@@ -54,7 +74,8 @@ class TurbulencePlan:
 def turbulence_plan(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float64],
                     duration_s: float) -> TurbulencePlan | None:  # fmt: skip
     """The plan of the turbulence :func:`turbulence_ned` returns; None without turbulence."""
-    if not wind.turbulence or wind.speed_m_s <= 0.0:
+    need = noise_need(wind, duration_s)
+    if need is None:
         return None
     altitude = wind.turbulence_altitude_m
     if altitude is None:
@@ -65,8 +86,7 @@ def turbulence_plan(wind: WindSpec, mission: MissionSpec, route: NDArray[np.floa
     lengths, sigmas = dryden_scales(altitude, wind.speed_m_s)
     ad, ld, c, l0 = dryden_filters(lengths, sigmas, airspeed, wind.turbulence_dt_s)
     chi = wind.from_azimuth_rad + math.pi  # the direction the wind blows towards
-    seeds = (int(wind.seeds[0]), int(wind.seeds[1]), int(wind.seeds[2]))
-    return TurbulencePlan(seeds=seeds, n=math.ceil(duration_s / wind.turbulence_dt_s) + 2,
+    return TurbulencePlan(seeds=need.seeds, n=need.n,
                           ad=ad, ld=ld, c=c, l0=l0, cos_chi=math.cos(chi),
                           sin_chi=math.sin(chi))  # fmt: skip
 
@@ -129,30 +149,60 @@ def cached_noise(seeds: tuple[int, int, int], n: int,
 
 class NoiseBank:
     """The white noise of a batch's runs, for threads to share: each seed triple drawn once,
-    as long as its longest run needs, by the first thread that asks, and dropped once its last
-    run has taken it (:meth:`take`); the draws release the GIL, so they overlap other threads.
+    as long as its longest run needs, and dropped once its last run has taken it
+    (:meth:`take`). The triple's three streams are drawn one by one, each by the first
+    thread that finds it undrawn and free, so two threads that want the same triple at once
+    draw its streams in parallel (the draws release the GIL): the same numbers as
+    :func:`draw_noise`.
     """
 
-    def __init__(self, plans: Iterable[TurbulencePlan | None]) -> None:
+    def __init__(self, plans: Iterable[TurbulencePlan | NoiseNeed | None]) -> None:
         self._rows: dict[tuple[int, int, int], int] = {}
         self._users: dict[tuple[int, int, int], int] = {}
         for p in plans:
             if p is not None:
                 self._rows[p.seeds] = max(self._rows.get(p.seeds, 0), p.n)
                 self._users[p.seeds] = self._users.get(p.seeds, 0) + 1
-        self._locks = {key: threading.Lock() for key in self._rows}
+        self._lock = threading.Lock()  # guards the dictionaries
+        #: Per triple, one lock per stream, held while that stream is drawn.
+        self._locks = {key: tuple(threading.Lock() for _ in range(3)) for key in self._rows}
+        self._drawn: dict[tuple[int, int, int], list[bool]] = {k: [False] * 3 for k in self._rows}
         self._noise: dict[tuple[int, int, int], NDArray[np.float64]] = {}
 
-    def take(self, plan: TurbulencePlan | None) -> NDArray[np.float64] | None:
-        """The noise of ``plan``'s seeds (None for no plan); each run takes it once."""
+    def take(self, plan: TurbulencePlan | None, while_waiting: Callable[[], None] | None = None,
+             ) -> NDArray[np.float64] | None:  # fmt: skip
+        """The noise of ``plan``'s seeds (None for no plan); each run takes it once.
+
+        ``while_waiting``: called (once) when another thread is drawing a stream of the
+        triple, before waiting for it: work for a thread that would otherwise idle."""
         if plan is None:
             return None
         key = plan.seeds
-        with self._locks[key]:
+        with self._lock:
             noise = self._noise.get(key)
             if noise is None:
-                noise = self._noise[key] = draw_noise(key, self._rows[key])
+                noise = self._noise[key] = np.empty((3, self._rows[key] + 1, 2))
+        locks, drawn = self._locks[key], self._drawn[key]
+        busy = [i for i in range(3) if not self._draw(key, i, noise, locks[i], drawn, False)]
+        if busy and while_waiting is not None:
+            while_waiting()
+        for i in busy:
+            self._draw(key, i, noise, locks[i], drawn, True)
+        with self._lock:
             self._users[key] -= 1
             if self._users[key] == 0:
                 del self._noise[key]  # the array lives on while its last run reads it
         return noise
+
+    def _draw(self, key: tuple[int, int, int], i: int, noise: NDArray[np.float64],
+              lock: threading.Lock, drawn: list[bool], wait: bool) -> bool:  # fmt: skip
+        """Draw stream ``i`` unless drawn; False if another thread holds it (``wait``: wait)."""
+        if not lock.acquire(blocking=wait):
+            return False
+        try:
+            if not drawn[i]:  # as draw_noise: RandomState(seed) filled in order
+                noise[i] = np.random.RandomState(key[i]).standard_normal((noise.shape[1], 2))
+                drawn[i] = True
+        finally:
+            lock.release()
+        return True
