@@ -109,9 +109,12 @@ def test_no_new_import_cycle() -> None:
 
 
 def test_the_command_line_and_the_client_are_the_top_layer() -> None:
-    """Nothing in app/ or engine/ imports app.cli; only app.cli imports app.client."""
+    """Nothing in app/ or engine/ imports app.cli; only app.cli imports app.client. The
+    exception is ``app.console``, the console script's entry point above the command line:
+    it imports app.cli only when it runs (so the workers ``serve`` spawns, which re-run the
+    script, do not)."""
     for name, targets in graph().items():
-        if name.startswith("app.cli"):
+        if name.startswith("app.cli") or name == "app.console":
             continue
         above = {t for t in targets if t == "app.cli" or t.startswith("app.cli.")}
         if not name.startswith("app.client"):
