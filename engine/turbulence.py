@@ -29,13 +29,10 @@ __all__ = [
     "NoiseBank",
     "NoiseNeed",
     "TurbulencePlan",
-    "cached_noise",
     "fill_turbulence",
     "turbulence_ned",
     "turbulence_plan",
 ]
-
-NoiseCache = dict[tuple[int, ...], NDArray[np.float64]]
 
 
 class NoiseNeed(NamedTuple):
@@ -109,8 +106,7 @@ def fill_turbulence(plan: TurbulencePlan | None, noise: NDArray[np.float64] | No
 
 
 def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float64],
-                   duration_s: float, noise_cache: NoiseCache | None = None,
-                   ) -> NDArray[np.float64]:  # fmt: skip
+                   duration_s: float) -> NDArray[np.float64]:  # fmt: skip
     """Seeded Dryden turbulence in NED on the grid ``k * wind.turbulence_dt_s`` (m/s).
 
     The longitudinal component lies along the mean wind (north when there is none), the lateral
@@ -120,7 +116,7 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
     if plan is None:
         return np.zeros((0, 3))
     ned = np.empty((plan.n, 3))
-    fill_turbulence(plan, cached_noise(plan.seeds, plan.n, noise_cache), ned)
+    fill_turbulence(plan, draw_noise(plan.seeds, plan.n), ned)
     return ned
 
 
@@ -129,22 +125,6 @@ def draw_noise(seeds: tuple[int, int, int], n: int) -> NDArray[np.float64]:
     ``RandomState(seed)`` per stream, filled in order, so that a longer draw starts with the
     numbers of a shorter one."""
     return np.stack([np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in seeds])
-
-
-def cached_noise(seeds: tuple[int, int, int], n: int,
-                 cache: NoiseCache | None) -> NDArray[np.float64]:  # fmt: skip
-    """White noise of the three turbulence streams, shape (3, >= n + 1, 2).
-
-    ``cache`` (one batch's) keeps the longest draw per seed triple: the runs of a Monte-Carlo
-    batch share their seeds, and drawing is most of the cost of the turbulence.
-    """
-    key = tuple(int(x) for x in seeds)
-    noise = None if cache is None else cache.get(key)
-    if noise is None or noise.shape[1] < n + 1:
-        noise = draw_noise(seeds, n)
-        if cache is not None:
-            cache[key] = noise
-    return noise
 
 
 class NoiseBank:
