@@ -7,7 +7,8 @@ call). Up to ``executor.capacity`` chunks are on workers at once; each is one
 
 * progress is runs stored / runs (and the job's ``progress_pct`` follows it);
 * a cancel stops new chunks and, through their shared-memory blocks, the chunks on workers
-  within milliseconds (a stopped chunk is dropped); the chunks stored so far are kept;
+  within milliseconds (a stopped chunk is dropped); the chunks stored before it are kept, and
+  none after it (:func:`app.montecarlo.store.store_chunk`);
 * a crash or restart re-queues the job, which then flies only the ranges not yet stored.
 
 A chunk over ``job_time_limit_s`` raises ``TimeoutError`` and a dead worker

@@ -34,12 +34,19 @@ def job_status(sessions: sessionmaker[Session], job_id: str) -> str | None:
 
 
 def store_chunk(sessions: sessionmaker[Session], job_id: str, out: dict[str, Any]) -> bool:
-    """Store a flown chunk, whole or not at all; False if that range is already stored.
+    """Store a flown chunk, whole or not at all; False if that range is already stored or the
+    job is no longer running.
 
-    Stored whatever the job's status: runs flown before a cancel are its partial results.
+    A cancelled job keeps the chunks stored before its cancel as its partial results, and
+    nothing after it: a chunk that ended on its worker just before the cancel but reaches the
+    runner after it is dropped, so a cancelled job's runs no longer change once it says
+    ``cancelled``.
     """
     try:
         with session_scope(sessions) as s:
+            status = s.scalar(select(Job.status).where(Job.id == job_id))
+            if status != JobStatus.running:
+                return False
             s.add(McChunk(job_id=job_id, start=out["start"], stop=out["stop"],
                           columns=out["columns"], runs=out["runs"],
                           band_points=out["band_points"], bands=out["bands"],

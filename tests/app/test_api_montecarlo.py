@@ -187,7 +187,7 @@ async def test_cancel_keeps_the_runs_flown_so_far(settings_factory):
         assert job["status"] == "running" and 0.0 < job["progress_pct"] < 100.0
         r = await svc.client.post(f"/v1/jobs/{job_id}/cancel")
         assert r.json()["status"] == "cancelled"
-        while svc.app.state.dispatcher.inflight:  # chunks on workers finish and are kept
+        while svc.app.state.dispatcher.inflight:  # chunks on workers stop; later ones are dropped
             assert time.monotonic() < deadline
             await asyncio.sleep(0.02)
         res = (await svc.client.get(url)).json()
@@ -247,3 +247,22 @@ async def test_chunks_cover_every_run_once_and_use_the_batch_lanes(settings_fact
     assert covered[0][0] == 0 and covered[-1][1] == 100
     assert all(a[1] == b[0] for a, b in itertools.pairwise(covered))
     assert all(b - a <= 16 for a, b in plan)
+
+
+async def test_a_chunk_that_reaches_the_runner_after_the_cancel_is_not_stored(settings_factory):
+    """Once a job says ``cancelled`` its runs no longer change: a chunk flown just before the
+    cancel but handed to the store after it is dropped (``store.store_chunk``)."""
+    from app.montecarlo import store
+
+    settings = settings_factory(mc_chunk_runs=1, worker_processes=2)
+    async with running(settings) as svc:
+        body = {"mission": {"type": "reference", "name": "long-survey"}, "options": FAST,
+                "monte_carlo": {"runs": 40}}  # fmt: skip
+        job_id = (await svc.client.post("/v1/predictions", json=body)).json()["id"]
+        r = await svc.client.post(f"/v1/jobs/{job_id}/cancel")
+        assert r.json()["status"] == "cancelled"
+        late = {"start": 39, "stop": 40, "columns": [], "runs": b"", "band_points": 0,
+                "bands": b"", "run_time_s": 0.1}  # fmt: skip
+        assert store.store_chunk(svc.app.state.sessions, job_id, late) is False
+        with svc.app.state.sessions() as s:
+            assert s.query(McChunk).filter_by(job_id=job_id, start=39).count() == 0
