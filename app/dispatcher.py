@@ -26,6 +26,7 @@ import logging
 import os
 import secrets
 import socket
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures.process import BrokenProcessPool
@@ -80,6 +81,9 @@ class Dispatcher:
         self.sec_per_step = 1.5e-6
         self._inflight: dict[str, asyncio.Task[None]] = {}
         self._handles: dict[str, RunHandle] = {}
+        #: The furthest simulated time each running job reported (:meth:`simulated_s`).
+        self._furthest: dict[str, float] = {}
+        self._furthest_lock = threading.Lock()
         self._cancel_asked: set[str] = set()
         self._done: dict[str, asyncio.Event] = {}
         self._deliberate: set[int] = set()
@@ -140,10 +144,19 @@ class Dispatcher:
 
     def simulated_s(self, job_id: str) -> float | None:
         """Simulated time (s) a running job has reached (the mean over a batch's runs); None
-        when it is not on a worker or its executor cannot tell. Safe from any thread."""
+        when it is not on a worker or its executor cannot tell. Safe from any thread.
+
+        Never less than it said before: a run that outlives its first turbulence horizon is
+        flown again from the start (``engine.api.simulate``), and its clock with it."""
         handle = self._handles.get(job_id)
         times = handle.times_s() if handle is not None else None
-        return sum(times) / len(times) if times else None
+        if not times:
+            return None
+        with self._furthest_lock:
+            t = max(sum(times) / len(times), self._furthest.get(job_id, 0.0))
+            if job_id in self._handles:
+                self._furthest[job_id] = t
+        return t
 
     def cancel(self, job_id: str) -> bool:
         """Stop ``job_id`` on its worker (call after marking it cancelled in the database).
@@ -209,6 +222,8 @@ class Dispatcher:
     def _finished(self, job_id: str, _task: asyncio.Task[None]) -> None:
         self._inflight.pop(job_id, None)
         self._handles.pop(job_id, None)
+        with self._furthest_lock:
+            self._furthest.pop(job_id, None)
         self._cancel_asked.discard(job_id)
         self.ended(job_id)
         self._wake.set()

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from engine.core import layout as L
-from engine.core.inputs import flight_config, outputs, run_arrays
+from engine.core.inputs import FlightConfig, flight_config, outputs, run_arrays
 from engine.core.loop import LANES, fly
 from engine.errors import InvalidParameterError
 from engine.gains import gain_table
@@ -24,8 +24,10 @@ from engine.options import FAST_OPTIONS, FLIGHT_TIME_CAP_S, SimOptions
 from engine.results import OUTCOMES, SERIES_COLUMNS, MissionResult, Outcome, result_of
 from engine.turbulence import (
     TurbulencePlan,
-    draw_noise,
+    draw_streams,
     fill_turbulence,
+    noise_need,
+    steps_within,
     turbulence_ned,
     turbulence_plan,
 )
@@ -47,6 +49,7 @@ __all__ = [
     "WindSpec",
     "check_offset",
     "check_shared",
+    "first_horizon_s",
     "nominal_duration_s",
     "prepare_run",
     "result_of",
@@ -118,7 +121,7 @@ def prepare_run(mission: MissionSpec, route: NDArray[np.float64], vehicle: Vehic
     turb = np.zeros((0, 3))
     if plan is not None and draw_turbulence:
         turb = np.empty((plan.n, 3))
-        fill_turbulence(plan, draw_noise(plan.seeds, plan.n), turb)
+        fill_turbulence(plan, draw_streams(plan.seeds, plan.n), turb)
     return RunInputs(
         state0=state0,
         vp=vehicle.to_array(soc0=options.initial_soc,
@@ -195,25 +198,77 @@ def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None
     wind = wind or WindSpec()
     options = options or SimOptions()
     route = flight_route(mission, vehicle)
-    run = prepare_run(mission, route, vehicle, wind, options, initial_offset)
+    nominal = nominal_duration_s(route, vehicle)
+    t_max = time_limit_s(options, route, vehicle, nominal)
+    run = prepare_run(mission, route, vehicle, wind, options, initial_offset,
+                      draw_turbulence=False, t_max_s=t_max)  # fmt: skip
     ctrl_every, out_every = step_periods(options)
     if shared is None:
         shared = np.zeros(2)
     check_shared(shared, 2)
-    out = np.empty((1, run.max_steps // out_every + 2, L.NOUT))
-    summary = np.zeros((1, L.NY))
-    fly(run_arrays(run.state0[None], run.vp[None], run.gains[None], run.wind_mean[None],
-                   run.turb[None], run.state0[None, L.S_PSI], run.accel[None], run.landing[None],
-                   np.array([run.max_steps])),
-        flight_config(route, mission.lookahead_m, mission.waypoint_radius_m,
-                      wind.turbulence_dt_s, options.dt_s, ctrl_every, out_every),
-        outputs(out, summary, shared, 1), 0)  # fmt: skip
-    summary, out = summary[0], out[0]
-    series = out[: int(summary[L.Y_N_OUT])].copy()
+    flight = flight_config(route, mission.lookahead_m, mission.waypoint_radius_m,
+                           wind.turbulence_dt_s, options.dt_s, ctrl_every, out_every)  # fmt: skip
+    plan, steps = run.turb_plan, run.max_steps
+    turb = np.zeros((0, 3))
+    if plan is not None:
+        # The noise and the filter for the first horizon only; a flight that reaches the
+        # step whose turbulence lies past it is flown again with all of it (bit for bit the
+        # same result either way: ``turbulence.steps_within``).
+        need = noise_need(wind, first_horizon_s(nominal, t_max))
+        n = plan.n if need is None else min(plan.n, need.n)
+        if n < plan.n:
+            steps = min(steps, steps_within(n, wind.turbulence_dt_s, options.dt_s))
+        turb = _turbulence(plan, n)
+    summary, out = _fly_one(run, turb, steps, flight, shared, out_every)
+    if steps < run.max_steps and summary[L.Y_STEPS] >= steps:
+        assert plan is not None
+        summary, out = _fly_one(run, _turbulence(plan, plan.n), run.max_steps, flight, shared,
+                                out_every)  # fmt: skip
+    n_out = int(summary[L.Y_N_OUT])
+    # A view of the output while it fills most of it; a copy that frees the rest otherwise.
+    series = out[:n_out] if 2 * n_out >= out.shape[0] else out[:n_out].copy()
     result = result_of(summary, series, route, vehicle, options)
     if mission.times_s is not None:  # a timed route's points are samples, not waypoints
         return result
     return replace(result, waypoints=tuple(waypoint_passes(series, mission)))
+
+
+#: The first horizon of a single run's turbulence (:func:`first_horizon_s`): this multiple of
+#: the nominal flight time plus :data:`FIRST_HORIZON_MARGIN_S`. An estimate, not a bound: the
+#: nominal flight ignores wind and turns, and most flights end within a few per cent of it
+#: (the long survey: 1162.7 s flown for 1163 s nominal); a flight in a strong head wind, or
+#: one that times out, outlives it and is flown again with all of its turbulence (its time
+#: limit's: twice the nominal plus two minutes, :func:`time_limit_s`).
+FIRST_HORIZON_FACTOR = 1.25
+#: Seconds added to the first horizon (:data:`FIRST_HORIZON_FACTOR`); an estimate.
+FIRST_HORIZON_MARGIN_S = 60.0
+
+
+def first_horizon_s(nominal_s: float, t_max_s: float) -> float:
+    """How long a single run's first flight draws and filters turbulence for (s), at most its
+    time limit ``t_max_s`` (:data:`FIRST_HORIZON_FACTOR`)."""
+    return min(t_max_s, nominal_s * FIRST_HORIZON_FACTOR + FIRST_HORIZON_MARGIN_S)
+
+
+def _turbulence(plan: TurbulencePlan, n: int) -> NDArray[np.float64]:
+    """The first ``n`` samples of ``plan``'s turbulence (n, 3), drawn and filtered."""
+    turb = np.empty((n, 3))
+    fill_turbulence(replace(plan, n=n), draw_streams(plan.seeds, n), turb)
+    return turb
+
+
+def _fly_one(run: RunInputs, turb: NDArray[np.float64], max_steps: int, flight: FlightConfig,
+             shared: NDArray[np.float64], out_every: int,
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:  # fmt: skip
+    """Fly ``run`` alone with the turbulence ``turb``, at most ``max_steps`` steps: its
+    summary row and its output (rows for ``max_steps``)."""
+    out = np.empty((1, max_steps // out_every + 2, L.NOUT))
+    summary = np.zeros((1, L.NY))
+    fly(run_arrays(run.state0[None], run.vp[None], run.gains[None], run.wind_mean[None],
+                   turb[None], run.state0[None, L.S_PSI], run.accel[None], run.landing[None],
+                   np.array([max_steps])),
+        flight, outputs(out, summary, shared, 1), 0)  # fmt: skip
+    return summary[0], out[0]
 
 
 def check_shared(shared: NDArray[np.float64], size: int) -> None:

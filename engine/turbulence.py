@@ -29,7 +29,10 @@ __all__ = [
     "NoiseBank",
     "NoiseNeed",
     "TurbulencePlan",
+    "draw_noise",
+    "draw_streams",
     "fill_turbulence",
+    "steps_within",
     "turbulence_ned",
     "turbulence_plan",
 ]
@@ -88,12 +91,19 @@ def turbulence_plan(wind: WindSpec, mission: MissionSpec, route: NDArray[np.floa
                           sin_chi=math.sin(chi))  # fmt: skip
 
 
-def fill_turbulence(plan: TurbulencePlan | None, noise: NDArray[np.float64] | None,
+#: The white noise of the three streams as three arrays (n + 1, 2) (:func:`draw_streams`).
+Streams = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+#: ... or as one array (3, n + 1, 2) (:func:`draw_noise`).
+Noise = NDArray[np.float64] | Streams
+
+
+def fill_turbulence(plan: TurbulencePlan | None, noise: Noise | None,
                     out: NDArray[np.float64]) -> None:
     """Write a run's turbulence into ``out`` (rows >= ``plan.n``, 3; C-contiguous): the plan's
     samples, then its last sample repeated; zeros without turbulence (the mean wind alone).
 
-    ``noise``: at least ``plan.n + 1`` rows of the plan's seeds' white noise (:func:`draw_noise`).
+    ``noise``: at least ``plan.n + 1`` rows of the plan's seeds' white noise (:func:`draw_noise`
+    or :func:`draw_streams`).
     """
     if plan is None:
         out[:] = 0.0
@@ -116,15 +126,46 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
     if plan is None:
         return np.zeros((0, 3))
     ned = np.empty((plan.n, 3))
-    fill_turbulence(plan, draw_noise(plan.seeds, plan.n), ned)
+    fill_turbulence(plan, draw_streams(plan.seeds, plan.n), ned)
     return ned
 
 
+def draw_streams(seeds: tuple[int, int, int], n: int) -> Streams:
+    """White noise of the three turbulence streams, each (n + 1, 2): one ``RandomState(seed)``
+    per stream, filled in order, so that a longer draw starts with the numbers of a shorter
+    one (tested). Three arrays as drawn: stacking them into one is a copy of them all."""
+    u, v, w = (np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in seeds)
+    return u, v, w
+
+
 def draw_noise(seeds: tuple[int, int, int], n: int) -> NDArray[np.float64]:
-    """White noise of the three turbulence streams, shape (3, n + 1, 2): one
-    ``RandomState(seed)`` per stream, filled in order, so that a longer draw starts with the
-    numbers of a shorter one."""
-    return np.stack([np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in seeds])
+    """:func:`draw_streams` as one array, shape (3, n + 1, 2)."""
+    return np.stack(draw_streams(seeds, n))
+
+
+def steps_within(n: int, turb_dt_s: float, dt_s: float) -> int:
+    """How many steps from t = 0 (steps ``0 .. m - 1``) read their turbulence from the first
+    ``n`` samples alone, as if the series went on: a flight that ends before step ``m`` is
+    bit for bit the flight with a longer draw of the same seeds (whose first ``n`` samples are
+    the same: the noise is a prefix of the longer draw's, and the filter is causal).
+
+    The kernel (``engine.core.loop._wind_index``) interpolates step ``k`` at
+    ``x = k * dt_s / turb_dt_s`` between samples ``int(x)`` and ``int(x) + 1``, the index
+    capped at ``n - 2``: with ``x < n - 1`` it reads samples up to ``n - 1`` with the index
+    and weight of any longer series; past it, the cap holds the last sample. ``m`` is the
+    first step with ``x >= n - 2``: one sample short of that, because the kernel's division
+    may be a product with the reciprocal (``fastmath`` ``arcp``, ``engine._jit``), a few ulp
+    away from the quotient computed here.
+    """
+    if n < 3:
+        return 0
+    limit = float(n - 2)
+    m = max(0, int(limit * turb_dt_s / dt_s) - 2)
+    while m > 0 and (m - 1) * dt_s / turb_dt_s >= limit:
+        m -= 1
+    while m * dt_s / turb_dt_s < limit:
+        m += 1
+    return m
 
 
 class NoiseBank:

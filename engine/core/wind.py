@@ -156,24 +156,26 @@ def body_to_ned(body: np.ndarray, cos_chi: float, sin_chi: float, out: np.ndarra
 
 
 @njit
-def _dryden_start(l0: np.ndarray, noise: np.ndarray, i: int | np.int64) -> tuple[float, float]:
-    """Component ``i``'s stationary initial state (:func:`dryden_series`)."""
-    return (l0[i, 0, 0] * noise[i, 0, 0],
-            l0[i, 1, 0] * noise[i, 0, 0] + l0[i, 1, 1] * noise[i, 0, 1])  # fmt: skip
+def _dryden_start(l0: np.ndarray, stream: np.ndarray, i: int | np.int64) -> tuple[float, float]:
+    """Component ``i``'s stationary initial state (:func:`dryden_series`) from its noise
+    ``stream`` (n + 1, 2)."""
+    return (l0[i, 0, 0] * stream[0, 0],
+            l0[i, 1, 0] * stream[0, 0] + l0[i, 1, 1] * stream[0, 1])  # fmt: skip
 
 
 @njit
-def _dryden_step(ad: np.ndarray, ld: np.ndarray, noise: np.ndarray, i: int | np.int64, k: int,
+def _dryden_step(ad: np.ndarray, ld: np.ndarray, stream: np.ndarray, i: int | np.int64, k: int,
                  x0: float, x1: float) -> tuple[float, float]:  # fmt: skip
     """Component ``i``'s filter state after sample ``k`` (:func:`dryden_series`)."""
-    n0, n1 = noise[i, k + 1, 0], noise[i, k + 1, 1]
+    n0, n1 = stream[k + 1, 0], stream[k + 1, 1]
     return (ad[i, 0, 0] * x0 + ad[i, 0, 1] * x1 + ld[i, 0, 0] * n0,
             ad[i, 1, 0] * x0 + ad[i, 1, 1] * x1 + ld[i, 1, 0] * n0 + ld[i, 1, 1] * n1)  # fmt: skip
 
 
 @njit
-def dryden_ned(ad: np.ndarray, ld: np.ndarray, c: np.ndarray, l0: np.ndarray, noise: np.ndarray,
-               cos_chi: float, sin_chi: float, out: np.ndarray) -> None:  # fmt: skip
+def dryden_ned(ad: np.ndarray, ld: np.ndarray, c: np.ndarray, l0: np.ndarray,
+               noise: np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray], cos_chi: float,
+               sin_chi: float, out: np.ndarray) -> None:  # fmt: skip
     """:func:`dryden_series` and :func:`body_to_ned` in one pass: turbulence samples in NED.
 
     The same products and sums in the same order (bit for bit the two calls: a test checks),
@@ -182,19 +184,24 @@ def dryden_ned(ad: np.ndarray, ld: np.ndarray, c: np.ndarray, l0: np.ndarray, no
     recurrences overlap (1.9 -> 0.7 ms for the long survey's 115 152 samples: ``python
     tests/benchmarks/bench_montecarlo.py --turbulence``), and each sample is written once, to
     its row of ``out`` (n, 3) (which may be a view into a larger array).
+
+    ``noise``: the three streams, as one array (3, >= n + 1, 2) or as a tuple of three
+    arrays (>= n + 1, 2) (``engine.turbulence.draw_streams``: each stream as drawn, without
+    stacking them into one array).
     """
     # The components' indices as int64: a literal 0, 1, 2 is typed Literal[int] and compiles
     # each helper once per value (issue 15).
     lon, lat, ver = np.int64(0), np.int64(1), np.int64(2)
-    u0, u1 = _dryden_start(l0, noise, lon)
-    v0, v1 = _dryden_start(l0, noise, lat)
-    w0, w1 = _dryden_start(l0, noise, ver)
+    nu, nv, nw = noise[0], noise[1], noise[2]
+    u0, u1 = _dryden_start(l0, nu, lon)
+    v0, v1 = _dryden_start(l0, nv, lat)
+    w0, w1 = _dryden_start(l0, nw, ver)
     for k in range(out.shape[0]):
         bu = c[0, 0] * u0 + c[0, 1] * u1
         bv = c[1, 0] * v0 + c[1, 1] * v1
         out[k, 0] = cos_chi * bu - sin_chi * bv
         out[k, 1] = sin_chi * bu + cos_chi * bv
         out[k, 2] = c[2, 0] * w0 + c[2, 1] * w1
-        u0, u1 = _dryden_step(ad, ld, noise, lon, k, u0, u1)
-        v0, v1 = _dryden_step(ad, ld, noise, lat, k, v0, v1)
-        w0, w1 = _dryden_step(ad, ld, noise, ver, k, w0, w1)
+        u0, u1 = _dryden_step(ad, ld, nu, lon, k, u0, u1)
+        v0, v1 = _dryden_step(ad, ld, nv, lat, k, v0, v1)
+        w0, w1 = _dryden_step(ad, ld, nw, ver, k, w0, w1)
