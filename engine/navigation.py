@@ -39,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from engine.core.passes import pass_indices
 from engine.mission import LEG_RETURN, LEG_WAYPOINT, MissionSpec, build_route
 from engine.nav_legacy import plan_legacy
 from engine.nav_legs import SAMPLE_S, Leg, NavPlan, mission_legs, sampled_route, sources
@@ -195,34 +196,19 @@ def waypoint_passes(series: NDArray[np.float64],
     t, xyz = series[:, 0], series[:, 1:4]
     ground = np.hypot(series[:, 4], series[:, 5])
     gate = 1.5 * mission.waypoint_radius_m + 1.0
+    waypoints = np.ascontiguousarray(mission.waypoints_ned_m, dtype=np.float64)
+    passed = np.empty(waypoints.shape[0], dtype=np.int64)
+    pass_indices(np.ascontiguousarray(series, dtype=np.float64), waypoints, gate, passed)
     rows: list[dict[str, float | int | None]] = []
-    start, last_t = 0, 0.0
-    for j, wp in zip(sources(mission), mission.waypoints_ned_m, strict=True):
-        d, near = _near(xyz, start, wp, gate)
-        if near.size == 0:
+    last_t = 0.0
+    for j, wp, k in zip(sources(mission), waypoints, passed.tolist(), strict=True):
+        if k < 0:
             rows.append({"index": int(j), "time_s": None, "ground_speed_m_s": None,
                          "miss_m": None, "leg_time_s": None})  # fmt: skip
             continue
-        first = near[0]
-        gap = np.flatnonzero(d[first:] > gate)
-        stop = first + (gap[0] if gap.size else d.size - first)
-        k = start + first + int(np.argmin(d[first:stop]))
         rows.append({"index": int(j), "time_s": float(t[k]),
                      "ground_speed_m_s": float(ground[k]),
                      "miss_m": float(np.linalg.norm(xyz[k] - wp)),
                      "leg_time_s": float(t[k] - last_t)})  # fmt: skip
-        start, last_t = k, float(t[k])
+        last_t = float(t[k])
     return rows
-
-
-def _near(xyz: NDArray[np.float64], start: int, wp: NDArray[np.float64],
-          gate: float) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
-    """Distances from ``start`` on, over a window that doubles until the track comes within
-    ``gate`` and leaves it again (or ends): many waypoints stay linear in the samples."""
-    width = 600
-    while True:
-        d = np.linalg.norm(xyz[start : start + width] - wp, axis=1)
-        near = np.flatnonzero(d <= gate)
-        if start + width >= xyz.shape[0] or (near.size and np.any(d[near[0]:] > gate)):
-            return d, near
-        width *= 2
