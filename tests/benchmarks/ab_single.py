@@ -4,32 +4,114 @@ Run it alternately with each checkout's engine first on the path, from a folder 
 ``engine`` of its own (as ``ab_kernel.py``)::
 
     cd /tmp && PYTHONPATH=/tmp/A python /path/to/tests/benchmarks/ab_single.py
+
+``--profile``: instead, cProfile of 5 calls at the fast step after a warm-up, the own time
+(ms per call) of the functions around the kernel (docs/performance.md §5c).
+``--wind-lanes``: the kernel's copy of a 16-lane block's turbulence (``loop._wind_lanes``),
+best thread CPU of 7, for series of the long survey's time limit and first horizon and
+around 32 MiB (glibc's largest mmap threshold), with the noise draws and the filter of one
+run at those lengths.
 """
 
 from __future__ import annotations
 
+import argparse
+import cProfile
 import json
 import os
+import pstats
 import time
+from collections.abc import Callable
+from functools import partial
+
+import numpy as np
 
 import engine
 from engine.api import FAST_OPTIONS, SimOptions, simulate
 from engine.presets import M690A
 from engine.reference import LONG_SURVEY
 
+#: The functions ``--profile`` reports (by name; the noise draws are a comprehension).
+PROFILED = ("fly", "<listcomp>", "<genexpr>", "stack", "dryden_ned", "waypoint_passes",
+            "pass_indices", "copy", "simulate")  # fmt: skip
 
-def main() -> None:
-    simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind, FAST_OPTIONS)  # compile or load
+
+def _run(options: SimOptions) -> None:
+    simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind, options)
+
+
+def ab() -> dict[str, object]:
+    _run(FAST_OPTIONS)  # compile or load
     out: dict[str, object] = {"engine": engine.__file__}
     for name, options, repeat in (("fast", FAST_OPTIONS, 7), ("dt1ms", SimOptions(), 3)):
         best = float("inf")
         for _ in range(repeat):
             t0 = time.process_time()
-            simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind, options)
+            _run(options)
             best = min(best, time.process_time() - t0)
         out[f"{name}_cpu_s"] = best
     out["load_average"] = os.getloadavg()[0]
-    print(json.dumps(out))
+    return out
+
+
+def profile(calls: int = 5) -> dict[str, object]:
+    _run(FAST_OPTIONS)
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(calls):
+        _run(FAST_OPTIONS)
+    prof.disable()
+    out: dict[str, object] = {"engine": engine.__file__, "load_average": os.getloadavg()[0]}
+    for (path, _line, name), (_cc, _nc, own, cum, _callers) in pstats.Stats(prof).stats.items():
+        if name in PROFILED:
+            out[f"{os.path.basename(path)}:{name}"] = {"own_ms": round(own / calls * 1e3, 2),
+                                                       "cum_ms": round(cum / calls * 1e3, 2)}
+    return out
+
+
+def _best_ms(call: Callable[[], object], reps: int = 7) -> float:
+    call()
+    times = []
+    for _ in range(reps):
+        c0 = time.thread_time()
+        call()
+        times.append(time.thread_time() - c0)
+    return round(min(times) * 1e3, 3)
+
+
+def wind_lanes() -> dict[str, object]:
+    from engine.core.loop import _wind_lanes
+    from engine.core.wind import dryden_filters, dryden_ned, dryden_scales
+    from engine.turbulence import draw_streams
+
+    run, mean = np.arange(16), np.zeros((16, 3))
+    ad, ld, c, l0 = dryden_filters(*dryden_scales(30.0, 7.0), 12.0, 0.02)
+    out: dict[str, object] = {"engine": engine.__file__, "load_average": os.getloadavg()[0]}
+    for n in (122_302, 75_703, 87_300, 87_500):  # time limit, first horizon, 32 MiB either side
+        turb = np.zeros((16, n, 3))
+        series = np.empty((n, 3))
+        streams = draw_streams((1, 2, 3), n)
+        out[str(n)] = {
+            "block_copy_mib": round((n + 1) * 48 * 8 / 2**20, 2),
+            "wind_lanes_16_ms": _best_ms(partial(_wind_lanes, mean, turb, run, 16)),
+            "draw_streams_ms": _best_ms(partial(draw_streams, (1, 2, 3), n)),
+            "dryden_ned_ms": _best_ms(partial(dryden_ned, ad, ld, c, l0, streams, 0.6, 0.8,
+                                              series)),
+        }
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--wind-lanes", action="store_true")
+    args = parser.parse_args()
+    if args.profile:
+        print(json.dumps(profile()))
+    elif args.wind_lanes:
+        print(json.dumps(wind_lanes()))
+    else:
+        print(json.dumps(ab()))
 
 
 if __name__ == "__main__":
