@@ -186,6 +186,10 @@ def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None
     Battery depletion, divergence and the time limit are outcomes in the result, not errors;
     invalid input raises :class:`engine.errors.InvalidParameterError`.
 
+    The turbulence is drawn and filtered for a first horizon (:func:`first_horizon_s`), not
+    the whole time limit; a flight that outlives it is flown again with all of it. The
+    result is the same either way, bit for bit (``tests/engine/test_horizon.py``).
+
     Parameters
     ----------
     initial_offset : array of 9 floats, optional
@@ -194,6 +198,7 @@ def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None
         Progress and cancel, readable and writable while the kernel runs (for instance a
         view of shared memory): the kernel writes its simulated time (s) into ``shared[1]``
         every 1024 steps, and stops with the outcome ``cancelled`` once ``shared[0]`` is set.
+        A flight flown again (above) starts its time from 0 again.
     """
     wind = wind or WindSpec()
     options = options or SimOptions()
