@@ -20,10 +20,12 @@ from engine.api import (
     OFFSET_COLUMNS,
     OUTCOMES,
     MissionResult,
+    RunInputs,
     SimOptions,
     WindSpec,
     check_offset,
     check_shared,
+    first_horizon_s,
     nominal_duration_s,
     prepare_run,
     result_of,
@@ -36,7 +38,15 @@ from engine.core.loop import LANES, fly, fly_block
 from engine.errors import InvalidParameterError
 from engine.mission import MissionSpec, build_route
 from engine.navigation import flight_route
-from engine.turbulence import NoiseBank, NoiseNeed, fill_turbulence, noise_need
+from engine.turbulence import (
+    NoiseBank,
+    NoiseNeed,
+    Streams,
+    draw_streams,
+    fill_turbulence,
+    noise_need,
+    steps_within,
+)
 from engine.vehicle import VehicleParams
 
 __all__ = ["BatchResult", "simulate_batch", "work_plan"]
@@ -140,11 +150,16 @@ class _Tasks:
     def __init__(self, runs: list[_Run], needs: list[NoiseNeed | None],
                  max_steps: NDArray[np.int64], flight: FlightConfig,
                  out: NDArray[np.float64], summaries: NDArray[np.float64],
-                 shared: NDArray[np.float64], slot0: int, workers: int) -> None:  # fmt: skip
+                 shared: NDArray[np.float64], slot0: int, workers: int,
+                 full_steps: NDArray[np.int64] | None = None) -> None:  # fmt: skip
         self.runs = runs
+        self.needs = needs
         self.noise = NoiseBank(needs)
         self.n_turb = max(0 if n is None else n.n for n in needs)
         self.max_steps = max_steps
+        #: Each run's steps with all its turbulence, where ``max_steps`` (and ``needs``) are
+        #: those of a first horizon (``simulate_batch(first_horizon=True)``).
+        self.full_steps = max_steps if full_steps is None else full_steps
         self.flight, self.out, self.summaries = flight, out, summaries
         self.shared, self.slot0 = shared, slot0
         self.lanes = min(LANES, len(runs))
@@ -176,21 +191,56 @@ class _Tasks:
                     buffer.fill(0.0)
 
             for j, run in enumerate(runs):
-                fill_turbulence(run.turb_plan, self.noise.take(run.turb_plan, touch), turb[j])
+                plan, need = run.turb_plan, self.needs[r0 + j]
+                if plan is not None and need is not None and need.n < plan.n:
+                    plan = replace(plan, n=need.n)  # its first horizon
+                fill_turbulence(plan, self.noise.take(plan, touch), turb[j])
                 fresh = False
-            kernel(run_arrays(np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
-                              np.stack([r.gains for r in runs]),
-                              np.stack([r.wind_mean for r in runs]), turb[: r1 - r0],
-                              np.array([r.state0[L.S_PSI] for r in runs]),
-                              np.stack([r.accel for r in runs]),
-                              np.stack([r.landing for r in runs]), self.max_steps[r0:r1]),
-                   self.flight,
-                   outputs(self.out[r0:r1], self.summaries[r0:r1], self.shared,
-                           self.slot0 + r0), 0)  # fmt: skip
+            self._kernel(kernel, r0, runs, turb[: r1 - r0], self.max_steps[r0:r1])
         finally:
             self.buffers.put(turb)
+        self._again(kernel, r0, runs)
         for i in range(r0, r1):  # the output is np.empty: NaN after each run's last row
             self.out[i, int(self.summaries[i, L.Y_N_OUT]) :] = np.nan
+
+
+    def _kernel(self, kernel: Callable[..., None], r0: int, runs: list[RunInputs],
+                turb: NDArray[np.float64], max_steps: NDArray[np.int64]) -> None:  # fmt: skip
+        """Fly ``runs`` (the batch's runs from ``r0`` on) into their rows of the outputs."""
+        r1 = r0 + len(runs)
+        kernel(run_arrays(np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
+                          np.stack([r.gains for r in runs]),
+                          np.stack([r.wind_mean for r in runs]), turb,
+                          np.array([r.state0[L.S_PSI] for r in runs]),
+                          np.stack([r.accel for r in runs]),
+                          np.stack([r.landing for r in runs]), max_steps),
+               self.flight,
+               outputs(self.out[r0:r1], self.summaries[r0:r1], self.shared,
+                       self.slot0 + r0), 0)  # fmt: skip
+
+    def _again(self, kernel: Callable[..., None], r0: int, runs: list[RunInputs]) -> None:
+        """Fly again, with all their turbulence, the runs from ``r0`` that reached the step
+        past their first horizon (``turbulence.steps_within``): each alone, or, when that
+        costs more (:data:`SINGLE_RUN_LANES`), the block again. Bit for bit the flights with
+        all of it, as ``simulate`` does; their progress slots start again from 0."""
+        again = [j for j in range(len(runs)) if self.max_steps[r0 + j] < self.full_steps[r0 + j]
+                 and self.summaries[r0 + j, L.Y_STEPS] >= self.max_steps[r0 + j]]  # fmt: skip
+        if not again:
+            return
+        groups = [(j, j + 1) for j in again]
+        if kernel is fly_block and len(again) * SINGLE_RUN_LANES >= LANES:
+            groups = [(0, len(runs))]
+        noise: dict[tuple[int, int, int], tuple[int, Streams]] = {}
+        for a, b in groups:
+            sub = runs[a:b]
+            turb = np.empty((b - a, max(r.turb_samples for r in sub), 3))
+            for j, run in enumerate(sub):
+                plan = run.turb_plan
+                if plan is not None and (plan.seeds not in noise or noise[plan.seeds][0] < plan.n):
+                    noise[plan.seeds] = (plan.n, draw_streams(plan.seeds, plan.n))
+                fill_turbulence(plan, None if plan is None else noise[plan.seeds][1], turb[j])
+            self._kernel(fly_block if b - a > 1 else fly, r0 + a, sub, turb,
+                         self.full_steps[r0 + a : r0 + b])  # fmt: skip
 
 
 def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
@@ -200,7 +250,7 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
                    cruise_speeds: NDArray[np.float64] | None = None,
                    threads: int | None = None,
                    shared: NDArray[np.float64] | None = None,
-                   shared_offset: int = 0) -> BatchResult:  # fmt: skip
+                   shared_offset: int = 0, first_horizon: bool = False) -> BatchResult:  # fmt: skip
     """Fly ``mission`` once per (vehicle, wind, offset), in a few compiled calls.
 
     Run ``i`` is exactly ``simulate(mission, vehicles[i], winds[i], options,
@@ -226,6 +276,13 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
         into ``shared[1 + shared_offset + i]`` as it flies.
     shared_offset : int
         Where this batch's runs start in ``shared`` (several batches of one job share one).
+    first_horizon : bool
+        Draw and filter each run's turbulence for its first horizon only
+        (``engine.api.first_horizon_s``), not its whole time limit, as ``simulate`` does, and
+        fly again with all of it the runs that outlive it (alone, or their block again): the
+        same results, bit for bit. For batches whose runs rarely outlive it (a Monte-Carlo
+        about one mission, ``engine.montecarlo``); in a batch of many runs that time out (a
+        sweep into winds the vehicle cannot beat) the flights again would cost up to 1.6 x.
 
     Memory: the output is R x (longest flight x output rate) x 36 float64; at the 10 Hz
     default a long survey is about 7.6 MB per run, so large batches should ask for a lower
@@ -278,15 +335,17 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
         offsets = [check_offset(off) for off in initial_offsets]
     nominal: dict[tuple[int, float, float], float] = {}
     runs: list[_Run] = []
+    horizons: list[float] = []
     for i, (m, scale, v, w, o, off) in enumerate(
             zip(missions, scales, vehicles, winds, per_run, offsets, strict=True)):  # fmt: skip
         run_route = routes[min(i, len(routes) - 1)]
         key = (min(i, len(routes) - 1), v.autopilot.max_climb_m_s, v.autopilot.max_descent_m_s)
-        if not o.max_flight_time_s and key not in nominal:
+        if (first_horizon or not o.max_flight_time_s) and key not in nominal:
             nominal[key] = nominal_duration_s(run_route, v)
         t_max = time_limit_s(o, run_route, v, nominal.get(key))
         runs.append(_Run(m, run_route, v, w, o, off, scale, t_max))
-    needs = [noise_need(r.wind, r.t_max_s) for r in runs]
+        horizons.append(first_horizon_s(nominal[key], t_max) if first_horizon else t_max)
+    needs = [noise_need(r.wind, h) for r, h in zip(runs, horizons, strict=True)]
     ctrl_every, out_every = step_periods(options)
     if shared is None:
         shared, shared_offset = np.zeros(n_runs + 1), 0
@@ -294,15 +353,21 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
         raise InvalidParameterError("shared_offset", f"must be >= 0, got {shared_offset}")
     check_shared(shared, shared_offset + n_runs + 1)
     max_steps = np.array([math.ceil(r.t_max_s / r.options.dt_s) for r in runs], dtype=np.int64)
+    first_steps = max_steps.copy()  # at most the steps within each run's first horizon
+    for i, (r, need) in enumerate(zip(runs, needs, strict=True)):
+        full = noise_need(r.wind, r.t_max_s)
+        if need is not None and full is not None and need.n < full.n:
+            first_steps[i] = min(max_steps[i], steps_within(need.n, r.wind.turbulence_dt_s,
+                                                            r.options.dt_s))  # fmt: skip
     rows = int(max_steps.max()) // out_every + 2
     out = np.empty((n_runs, rows, L.NOUT))  # each task sets its runs' rows after the end to NaN
     summaries = np.zeros((n_runs, L.NY))
     tasks = work_plan(n_runs)
     workers = min(len(tasks), threads or os.cpu_count() or 1)
-    flights = _Tasks(runs, needs, max_steps, flight_config(
+    flights = _Tasks(runs, needs, first_steps, flight_config(
         route, mission.lookahead_m, mission.waypoint_radius_m, winds[0].turbulence_dt_s,
         options.dt_s, ctrl_every, out_every), out, summaries, shared, 1 + shared_offset,
-        workers)  # fmt: skip
+        workers, full_steps=max_steps)  # fmt: skip
     # Runs write disjoint rows of the outputs; the kernels release the GIL, so threads fly
     # blocks and single runs at the same time, the blocks first (longest work first).
     if workers <= 1:

@@ -374,7 +374,8 @@ def run_monte_carlo(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec
             break
         batch = simulate_batch(mission, [p[0] for p in part], [p[1] for p in part], opts,
                                initial_offsets=np.stack([p[2] for p in part]),
-                               threads=threads, shared=shared, shared_offset=lo)  # fmt: skip
+                               threads=threads, shared=shared, shared_offset=lo,
+                               first_horizon=True)  # fmt: skip
         hi = lo + len(part)
         status[lo:hi] = batch.status
         results[lo:hi] = np.column_stack([getattr(batch, c) for c in RESULT_COLUMNS])

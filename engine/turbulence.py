@@ -28,6 +28,7 @@ __all__ = [
     "PAPER_TURBULENCE_SEEDS",
     "NoiseBank",
     "NoiseNeed",
+    "Streams",
     "TurbulencePlan",
     "draw_noise",
     "draw_streams",
