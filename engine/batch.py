@@ -203,7 +203,6 @@ class _Tasks:
         for i in range(r0, r1):  # the output is np.empty: NaN after each run's last row
             self.out[i, int(self.summaries[i, L.Y_N_OUT]) :] = np.nan
 
-
     def _kernel(self, kernel: Callable[..., None], r0: int, runs: list[RunInputs],
                 turb: NDArray[np.float64], max_steps: NDArray[np.int64]) -> None:  # fmt: skip
         """Fly ``runs`` (the batch's runs from ``r0`` on) into their rows of the outputs."""
