@@ -144,7 +144,8 @@ class _Tasks:
     (:func:`simulate_batch`). The buffers, one per thread (LANES runs x the longest
     turbulence), are reused from task to task instead of one array of every run's. The kernel
     writes its outputs into the batch's rows and progress slots from its first run on: the
-    same numbers as one call over every run.
+    same numbers as one call over every run. With first horizons (``max_steps`` below
+    ``full_steps``), the task then flies again the runs that reached them (:meth:`_again`).
     """
 
     def __init__(self, runs: list[_Run], needs: list[NoiseNeed | None],
