@@ -240,8 +240,9 @@ def simulate(mission: MissionSpec, vehicle: VehicleParams, wind: WindSpec | None
 
 #: The first horizon of a single run's turbulence (:func:`first_horizon_s`): this multiple of
 #: the nominal flight time plus :data:`FIRST_HORIZON_MARGIN_S`. An estimate, not a bound: the
-#: nominal flight ignores wind and turns, and most flights end within a few per cent of it
-#: (the long survey: 1162.7 s flown for 1163 s nominal); a flight in a strong head wind, or
+#: nominal flight ignores wind and turns, and most flights end within several per cent of it
+#: (the long survey flies 1162.7 s, 6.5 % over its 1091.5 s nominal: a first horizon of 1424 s
+#: against a 2303 s time limit); a flight in a strong head wind, or
 #: one that times out, outlives it and is flown again with all of its turbulence (its time
 #: limit's: twice the nominal plus two minutes, :func:`time_limit_s`).
 FIRST_HORIZON_FACTOR = 1.25

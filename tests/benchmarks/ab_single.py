@@ -87,7 +87,18 @@ def wind_lanes() -> dict[str, object]:
     run, mean = np.arange(16), np.zeros((16, 3))
     ad, ld, c, l0 = dryden_filters(*dryden_scales(30.0, 7.0), 12.0, 0.02)
     out: dict[str, object] = {"engine": engine.__file__, "load_average": os.getloadavg()[0]}
-    for n in (122_302, 75_703, 87_300, 87_500):  # time limit, first horizon, 32 MiB either side
+    from engine.api import first_horizon_s, nominal_duration_s, time_limit_s
+    from engine.navigation import flight_route
+    from engine.turbulence import noise_need
+
+    route = flight_route(LONG_SURVEY.mission, M690A)
+    nominal = nominal_duration_s(route, M690A)
+    t_max = time_limit_s(SimOptions(), route, M690A, nominal)
+    whole = noise_need(LONG_SURVEY.wind, t_max)
+    first = noise_need(LONG_SURVEY.wind, first_horizon_s(nominal, t_max))
+    assert whole is not None and first is not None
+    out["nominal_s"], out["time_limit_s"] = nominal, t_max
+    for n in (whole.n, first.n, 87_300, 87_500):  # time limit, first horizon, 32 MiB each side
         turb = np.zeros((16, n, 3))
         series = np.empty((n, 3))
         streams = draw_streams((1, 2, 3), n)
