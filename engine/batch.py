@@ -164,12 +164,9 @@ class _Tasks:
         self.flight, self.out, self.summaries = flight, out, summaries
         self.shared, self.slot0 = shared, slot0
         self.lanes = min(LANES, len(runs))
-        #: Per thread: its runs' turbulence and the kernel's lane-contiguous copy of it
-        #: (``inputs.Outputs.lanes_wind``), allocated by the first task that takes them.
-        self.buffers: queue.SimpleQueue[tuple[NDArray[np.float64], NDArray[np.float64]]] = (
-            queue.SimpleQueue())
+        self.buffers: queue.SimpleQueue[NDArray[np.float64]] = queue.SimpleQueue()
         for _ in range(workers):
-            self.buffers.put((np.empty((0, 0, 3)), np.empty(0)))
+            self.buffers.put(np.empty((0, 0, 3)))  # allocated by the first task that takes it
 
     def fly(self, kernel: Callable[..., None], r0: int) -> None:
         """Prepare and fly the runs of the task (``kernel``, ``r0``) of :func:`work_plan`."""
@@ -179,14 +176,12 @@ class _Tasks:
                         draw_turbulence=False, t_max_s=r.t_max_s)
             for r in self.runs[r0:r1]
         ]  # fmt: skip
-        turb, lanes_wind = self.buffers.get()
+        turb = self.buffers.get()
         try:
             fresh = turb.shape[0] < self.lanes
             if fresh:
                 turb = np.empty((self.lanes, self.n_turb, 3))
-                width = LANES if self.lanes > 1 else 1  # a padded block has LANES lanes
-                lanes_wind = np.empty((self.n_turb + 1) * 3 * width)
-            buffers = (turb, lanes_wind)
+            buffer = turb
 
             def touch() -> None:
                 # A fresh buffer's first writes are page faults (a long-survey run's fill
@@ -194,8 +189,7 @@ class _Tasks:
                 # docs/performance.md §5b): taken while another thread draws the noise this
                 # one waits for, instead of idling.
                 if fresh:
-                    for buffer in buffers:
-                        buffer.fill(0.0)
+                    buffer.fill(0.0)
 
             for j, run in enumerate(runs):
                 plan, need = run.turb_plan, self.needs[r0 + j]
@@ -203,18 +197,16 @@ class _Tasks:
                     plan = replace(plan, n=need.n)  # its first horizon
                 fill_turbulence(plan, self.noise.take(plan, touch), turb[j])
                 fresh = False
-            self._kernel(kernel, r0, runs, turb[: r1 - r0], self.max_steps[r0:r1], lanes_wind)
+            self._kernel(kernel, r0, runs, turb[: r1 - r0], self.max_steps[r0:r1])
         finally:
-            self.buffers.put((turb, lanes_wind))
+            self.buffers.put(turb)
         self._again(kernel, r0, runs)
         for i in range(r0, r1):  # the output is np.empty: NaN after each run's last row
             self.out[i, int(self.summaries[i, L.Y_N_OUT]) :] = np.nan
 
     def _kernel(self, kernel: Callable[..., None], r0: int, runs: list[RunInputs],
-                turb: NDArray[np.float64], max_steps: NDArray[np.int64],
-                lanes_wind: NDArray[np.float64] | None = None) -> None:  # fmt: skip
-        """Fly ``runs`` (the batch's runs from ``r0`` on) into their rows of the outputs;
-        ``lanes_wind``: the thread's scratch for the kernel's copy of the turbulence."""
+                turb: NDArray[np.float64], max_steps: NDArray[np.int64]) -> None:  # fmt: skip
+        """Fly ``runs`` (the batch's runs from ``r0`` on) into their rows of the outputs."""
         r1 = r0 + len(runs)
         kernel(run_arrays(np.stack([r.state0 for r in runs]), np.stack([r.vp for r in runs]),
                           np.stack([r.gains for r in runs]),
@@ -224,7 +216,7 @@ class _Tasks:
                           np.stack([r.landing for r in runs]), max_steps),
                self.flight,
                outputs(self.out[r0:r1], self.summaries[r0:r1], self.shared,
-                       self.slot0 + r0, lanes_wind), 0)  # fmt: skip
+                       self.slot0 + r0), 0)  # fmt: skip
 
     def _again(self, kernel: Callable[..., None], r0: int, runs: list[RunInputs]) -> None:
         """Fly again, with all their turbulence, the runs from ``r0`` that reached the step

@@ -81,13 +81,6 @@ class Outputs(NamedTuple):
     shared: NDArray[np.float64]
     #: Slot of run 0 in ``shared`` (>= 1).
     slot0: int
-    #: Scratch for the lanes' turbulence, at least ``(n + 1) * 3 * W`` values to be used
-    #: (:func:`engine.core.loop._wind_lanes`); shorter (empty): the kernel allocates its own.
-    #: A caller that flies block after block passes one buffer to them all: a fresh 16-lane
-    #: copy of a long survey's turbulence is ~44 MB, above glibc's 32 MiB mmap threshold, so
-    #: each call would map and page-fault all of it anew (~30 ms a block, docs/performance.md
-    #: §5c).
-    lanes_wind: NDArray[np.float64]
 
 
 def run_arrays(state0: NDArray[np.float64], vp: NDArray[np.float64], gains: NDArray[np.float64],
@@ -113,12 +106,6 @@ def flight_config(route: NDArray[np.float64], lookahead_m: float, radius_m: floa
 
 
 def outputs(out: NDArray[np.float64], summary: NDArray[np.float64],
-            shared: NDArray[np.float64], slot0: int,
-            lanes_wind: NDArray[np.float64] | None = None) -> Outputs:  # fmt: skip
+            shared: NDArray[np.float64], slot0: int) -> Outputs:  # fmt: skip
     """An :class:`Outputs`; the arrays are written in place (no copies made)."""
-    if lanes_wind is None:
-        lanes_wind = np.empty(0)
-    elif (lanes_wind.dtype != np.float64 or lanes_wind.ndim != 1
-          or not lanes_wind.flags.c_contiguous):  # fmt: skip
-        raise ValueError("lanes_wind must be a contiguous 1-d float64 array")
-    return Outputs(out, summary, shared, int(slot0), lanes_wind)
+    return Outputs(out, summary, shared, int(slot0))

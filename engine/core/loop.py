@@ -92,10 +92,9 @@ def _wind_index(t: float, turb_dt: float, n: int) -> tuple[int, float]:
 
 
 @njit
-def _wind_lanes(mean: np.ndarray, turb: np.ndarray, run: np.ndarray, W: int,
-                scratch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """The lanes' mean wind (3 * W) and turbulence (n + 1, 3 * W), lane-contiguous; the
-    turbulence in ``scratch`` where it is long enough (``inputs.Outputs.lanes_wind``).
+def _wind_lanes(mean: np.ndarray, turb: np.ndarray, run: np.ndarray,
+                W: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The lanes' mean wind (3 * W) and turbulence (n + 1, 3 * W), lane-contiguous.
 
     ``turb`` is (runs, n, 3): lane ``c`` reading ``turb[run[c], i, k]`` each step is a gather
     from 16 places far apart. Copied once per call into rows of 3 x W values per sample (row
@@ -104,11 +103,7 @@ def _wind_lanes(mean: np.ndarray, turb: np.ndarray, run: np.ndarray, W: int,
     """
     n = turb.shape[1]
     wm = np.empty(3 * W)
-    size = (n + 1) * 3 * W
-    if scratch.shape[0] >= size:
-        tb = scratch[:size].reshape((n + 1, 3 * W))
-    else:
-        tb = np.empty((n + 1, 3 * W))  # every element written below
+    tb = np.zeros((n + 1, 3 * W))
     for c in range(W):
         for k in range(3):
             wm[k * W + c] = mean[run[c], k]
@@ -233,7 +228,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     W = literally(W)
     state0, vp0, gains, wind_mean, turb, yaw0, accel, landing, max_steps = runs
     route, lookahead_m, radius_m, turb_dt, dt_s, ctrl_every, out_every = flight
-    out, summary, shared, slot0, lanes_wind = outputs
+    out, summary, shared, slot0 = outputs
     n_runs = state0.shape[0]
     run = np.empty(W, dtype=np.int64)  # the run each lane flies
     active = np.zeros(W, dtype=np.bool_)
@@ -274,7 +269,7 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
         lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
     dt_c = dt_s * ctrl_every
     AP.filter_reciprocals(ap_in, dt_c, W)
-    wm, tb = _wind_lanes(wind_mean, turb, run, W, lanes_wind)
+    wm, tb = _wind_lanes(wind_mean, turb, run, W)
     timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
     legs = leg_table(route)
     lb = np.empty(NLANE_BUF * W)

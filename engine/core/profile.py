@@ -49,7 +49,7 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
     lc[LC_LAND_BELOW * W : (LC_LAND_BELOW + 1) * W] = 1.0
     lc[LC_LAND_SPEED * W : (LC_LAND_SPEED + 1) * W] = 0.5
     lc[LC_SPEED_SCALE * W : (LC_SPEED_SCALE + 1) * W] = 1.0
-    wm, tb = _wind_lanes(wind_mean, turb, np.arange(W), W, np.empty(0))
+    wm, tb = _wind_lanes(wind_mean, turb, np.arange(W), W)
     AP.filter_reciprocals(ap_in, dt_s, W)
     total = 0.0
     for it in range(n):

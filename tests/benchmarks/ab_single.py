@@ -98,16 +98,13 @@ def wind_lanes() -> dict[str, object]:
     first = noise_need(LONG_SURVEY.wind, first_horizon_s(nominal, t_max))
     assert whole is not None and first is not None
     out["nominal_s"], out["time_limit_s"] = nominal, t_max
-    # Since the kernel takes a caller's buffer (inputs.Outputs.lanes_wind): none given, so a
-    # fresh copy each call, as before (an older engine's _wind_lanes has no such parameter).
-    fresh = (np.empty(0),) if _wind_lanes.py_func.__code__.co_argcount == 5 else ()
     for n in (whole.n, first.n, 87_300, 87_500):  # time limit, first horizon, 32 MiB each side
         turb = np.zeros((16, n, 3))
         series = np.empty((n, 3))
         streams = draw_streams((1, 2, 3), n)
         out[str(n)] = {
             "block_copy_mib": round((n + 1) * 48 * 8 / 2**20, 2),
-            "wind_lanes_16_ms": _best_ms(partial(_wind_lanes, mean, turb, run, 16, *fresh)),
+            "wind_lanes_16_ms": _best_ms(partial(_wind_lanes, mean, turb, run, 16)),
             "draw_streams_ms": _best_ms(partial(draw_streams, (1, 2, 3), n)),
             "dryden_ned_ms": _best_ms(partial(dryden_ned, ad, ld, c, l0, streams, 0.6, 0.8,
                                               series)),

@@ -103,20 +103,13 @@ def test_follower_across_lanes_equals_the_per_lane_guidance() -> None:
     assert 0 < held < W  # some lanes kept their yaw, some turned: both paths ran
 
 
-@pytest.mark.parametrize("scratch", ["none", "short", "long"])
 @pytest.mark.parametrize("n", [0, 1, 7])
-def test_lane_contiguous_wind_equals_the_per_lane_interpolation(n: int, scratch: str) -> None:
+def test_lane_contiguous_wind_equals_the_per_lane_interpolation(n: int) -> None:
     rng = np.random.default_rng(n)
     runs = 5
     mean, turb = rng.normal(size=(runs, 3)), rng.normal(size=(runs, n, 3))
     run = np.array([2, 0, 4, 4, 1, 3, 2, 2, 0, 1, 3, 4, 0, 0, 0, 0])  # padding: repeated runs
-    # A caller's buffer (inputs.Outputs.lanes_wind) holding an earlier call's numbers (NaN
-    # here): used where long enough, every value written; too short: the kernel's own.
-    size = (n + 1) * 3 * W
-    buf = np.full({"none": 0, "short": size - 1, "long": size + 5}[scratch], np.nan)
-    wm, tb = _wind_lanes(mean, turb, run, W, buf)
-    assert np.shares_memory(tb, buf) == (scratch == "long")
-    assert not np.isnan(tb).any()
+    wm, tb = _wind_lanes(mean, turb, run, W)
     cmd = np.zeros(7 * W)
     for t in (0.0, 0.013, 0.05, 0.1, 0.1399, 10.0):
         i, f = _wind_index(t, 0.02, n)
