@@ -91,31 +91,59 @@ def _wind_index(t: float, turb_dt: float, n: int) -> tuple[int, float]:
     return i, min(max(x - i, 0.0), 1.0)
 
 
+#: Turbulence samples per lane-contiguous window of the time loop (:func:`_wind_window`).
+WIND_WINDOW = 1024
+
+
 @njit
-def _wind_lanes(mean: np.ndarray, turb: np.ndarray, run: np.ndarray,
-                W: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """The lanes' mean wind (3 * W) and turbulence (n + 1, 3 * W), lane-contiguous.
+def _wind_fill(tb: np.ndarray, turb: np.ndarray, run: np.ndarray, i0: int, W: int) -> None:
+    """Rows ``j`` of ``tb`` (m, 3 * W): every lane's turbulence sample ``i0 + j`` (the last
+    sample where that is past the end; zeros without turbulence), lane-contiguous.
 
     ``turb`` is (runs, n, 3): lane ``c`` reading ``turb[run[c], i, k]`` each step is a gather
-    from 16 places far apart. Copied once per call into rows of 3 x W values per sample (row
-    ``n`` repeats the last sample, the upper end of the interpolation when n is 1), the step's
+    from 16 places far apart. Copied into rows of 3 x W values per sample, the step's
     interpolation (:func:`_wind_step`) is one contiguous, vectorised loop.
     """
     n = turb.shape[1]
+    for j in range(tb.shape[0]):  # sample by sample: the writes are contiguous
+        i = min(i0 + j, n - 1)
+        for c in range(W):
+            for k in range(3):
+                tb[j, k * W + c] = turb[run[c], i, k] if n > 0 else 0.0
+
+
+@njit
+def _wind_lanes(mean: np.ndarray, turb: np.ndarray, run: np.ndarray,
+                W: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The lanes' mean wind (3 * W) and all their turbulence (n + 1, 3 * W) (:func:`_wind_fill`;
+    row ``n`` repeats the last sample, the upper end of the interpolation when n is 1)."""
     wm = np.empty(3 * W)
-    tb = np.zeros((n + 1, 3 * W))
     for c in range(W):
         for k in range(3):
             wm[k * W + c] = mean[run[c], k]
-    for i in range(n + 1):  # sample by sample: the writes are contiguous
-        for c in range(W):
-            for k in range(3):
-                tb[i, k * W + c] = turb[run[c], min(i, n - 1), k] if n > 0 else 0.0
+    tb = np.zeros((turb.shape[1] + 1, 3 * W))
+    _wind_fill(tb, turb, run, 0, W)
     return wm, tb
 
 
 @njit
-def _wind_step(i: int, f: float, wm: np.ndarray, tb: np.ndarray, cmd: np.ndarray,
+def _wind_window(i: int, i0: np.int64, tb: np.ndarray, turb: np.ndarray, run: np.ndarray,
+                 W: int) -> np.int64:  # fmt: skip
+    """The first sample of the window ``tb`` holds once step sample ``i`` (and ``i + 1``) are
+    in it: ``i0``, or ``i`` after refilling ``tb`` from there (:func:`_wind_fill`).
+
+    The time loop reads the turbulence through a window of :data:`WIND_WINDOW` + 1 rows
+    rather than one copy of the whole series: that copy was (n + 1) x 48 doubles per block,
+    42 MB for the long survey's time limit, above glibc's 32 MiB mmap threshold a fresh mapping
+    per call whose every page faulted (docs/performance.md 5c, 2f). The same numbers."""
+    if turb.shape[1] == 0 or (i0 <= i and i + 1 <= i0 + tb.shape[0] - 1):
+        return i0
+    _wind_fill(tb, turb, run, i, W)
+    return np.int64(i)
+
+
+@njit
+def _wind_step(i: int | np.int64, f: float, wm: np.ndarray, tb: np.ndarray, cmd: np.ndarray,
                W: int) -> None:  # fmt: skip
     """Every lane's mean wind plus turbulence interpolated at sample ``i`` + ``f`` (NED, m/s)
     into ``cmd`` rows 4-6 (:func:`_wind_index`, :func:`_wind_lanes`)."""
@@ -269,7 +297,15 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
         lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
     dt_c = dt_s * ctrl_every
     AP.filter_reciprocals(ap_in, dt_c, W)
-    wm, tb = _wind_lanes(wind_mean, turb, run, W)
+    wm = np.empty(3 * W)
+    for c in range(W):
+        for k in range(3):
+            wm[k * W + c] = wind_mean[run[c], k]
+    # The turbulence through a window (_wind_window); one row of zeros without turbulence.
+    n_turb = turb.shape[1]
+    tb = np.zeros((min(n_turb, WIND_WINDOW) + 1 if n_turb > 0 else 1, 3 * W))
+    _wind_fill(tb, turb, run, 0, W)
+    i0 = np.int64(0)  # the window's first sample
     timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
     legs = leg_table(route)
     lb = np.empty(NLANE_BUF * W)
@@ -283,8 +319,9 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     n = np.int64(0)
     while n_left > 0:
         t = n * dt_s
-        i_turb, f_turb = _wind_index(t, turb_dt, turb.shape[1])
-        _wind_step(i_turb, f_turb, wm, tb, cmd, W)
+        i_turb, f_turb = _wind_index(t, turb_dt, n_turb)
+        i0 = _wind_window(i_turb, i0, tb, turb, run, W)
+        _wind_step(i_turb - i0, f_turb, wm, tb, cmd, W)
         if n % ctrl_every == 0:
             for c in range(W):
                 if not active[c]:  # padding or finished: parked at its start

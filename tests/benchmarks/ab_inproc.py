@@ -14,7 +14,8 @@ times ``simulate`` of the long survey instead (one lane, the scalar path); ``--m
 ``run_monte_carlo`` of N disturbed long surveys on one thread (turbulence and unpacking
 included); ``--phase NAME`` one phase of a step (``engine.core.profile.PHASES``: control,
 guidance, derivatives, ...) repeated ``--reps`` times on the same 16 lanes, ns per lane and
-call (the screen for a change that touches one phase only).
+call (the screen for a change that touches one phase only). ``--turb-samples N`` (block) repeats
+each run's turbulence to N samples: the series of a longer mission (the kernel's copy of it).
 """
 
 from __future__ import annotations
@@ -56,8 +57,11 @@ def load_copy(src: Path) -> ModuleType:
     return importlib.import_module(ALIAS)
 
 
-def block_args(pkg: str, dt_s: float, seconds: float) -> tuple[Any, tuple[Any, ...], int]:
-    """``fly_block`` of package ``pkg`` and its arguments for 16 disturbed long-survey runs."""
+def block_args(pkg: str, dt_s: float, seconds: float,
+               turb_samples: int = 0) -> tuple[Any, tuple[Any, ...], int]:  # fmt: skip
+    """``fly_block`` of package ``pkg`` and its arguments for 16 disturbed long-survey runs
+    (their turbulence series repeated to ``turb_samples`` samples where that is longer: the
+    series a longer mission's block carries)."""
     api = importlib.import_module(f"{pkg}.api")
     L = importlib.import_module(f"{pkg}.core.layout")
     loop = importlib.import_module(f"{pkg}.core.loop")
@@ -75,8 +79,10 @@ def block_args(pkg: str, dt_s: float, seconds: float) -> tuple[Any, tuple[Any, .
     runs = [api.prepare_run(mission, route, *table.inputs(k)[:2], options, table.inputs(k)[2])
             for k in range(lanes)]  # fmt: skip
     ctrl_every, out_every = api.step_periods(options)
-    turb = np.zeros((lanes, max(r.turb.shape[0] for r in runs), 3))
+    turb = np.zeros((lanes, max(turb_samples, *(r.turb.shape[0] for r in runs)), 3))
     for i, r in enumerate(runs):
+        reps = -(-turb.shape[1] // max(r.turb.shape[0], 1))
+        turb[i] = np.tile(r.turb, (reps, 1))[: turb.shape[1]] if turb_samples else 0.0
         turb[i, : r.turb.shape[0]] = r.turb
     max_steps = np.array([r.max_steps for r in runs], dtype=np.int64)
     out = np.full((lanes, int(max_steps.max()) // out_every + 2, L.NOUT), np.nan)
@@ -158,6 +164,12 @@ def main() -> None:
     parser.add_argument("--mc", type=int, default=0, help="time run_monte_carlo of N runs")
     parser.add_argument("--phase", default="", help="time one phase (engine.core.profile)")
     parser.add_argument("--reps", type=int, default=20000, help="calls per --phase timing")
+    parser.add_argument(
+        "--turb-samples",
+        type=int,
+        default=0,
+        help="block: each run's turbulence repeated to this many samples",
+    )
     a = parser.parse_args()
     load_copy(a.a)
     sides = {}
@@ -167,7 +179,8 @@ def main() -> None:
         elif a.mc:
             get = mc_call(pkg, a.dt, a.mc)
         else:
-            get = single_call(pkg, a.dt) if a.single else block_args(pkg, a.dt, a.seconds)
+            get = (single_call(pkg, a.dt) if a.single
+                   else block_args(pkg, a.dt, a.seconds, a.turb_samples))  # fmt: skip
         func, args, n = get
         func(*args)  # compile or load
         sides[name] = (func, args, n, [])

@@ -35,9 +35,11 @@ from engine.core.loop import (
     MON_VMIN,
     NMON,
     _monitor,
+    _wind_fill,
     _wind_index,
     _wind_lanes,
     _wind_step,
+    _wind_window,
 )
 from engine.core.wind import body_to_ned
 
@@ -253,3 +255,29 @@ def test_monitor_without_branches_equals_mains() -> None:
     assert 0 < alerts < 60 * W
     times = mon_new[MON_T_CUTOFF * W : (MON_T_EMPTY + 1) * W]
     assert len(set(times.tolist())) > 3  # first times set at several steps
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 50])
+def test_the_wind_window_gives_the_whole_copy_s_wind(n: int) -> None:
+    """The time loop's turbulence window (loop._wind_window, refilled as the sample index
+    passes its end; here 4 rows, so the longer series are refilled many times) gives the wind
+    of the whole lane-contiguous copy bit for bit at every step."""
+    rng = np.random.default_rng(10 + n)
+    runs = 5
+    mean, turb = rng.normal(size=(runs, 3)), rng.normal(size=(runs, n, 3))
+    run = np.array([2, 0, 4, 4, 1, 3, 2, 2, 0, 1, 3, 4, 0, 0, 0, 0])
+    wm, whole = _wind_lanes(mean, turb, run, W)
+    rows = min(n, 3) + 1 if n > 0 else 1
+    window = np.zeros((rows, 3 * W))
+    _wind_fill(window, turb, run, 0, W)
+    i0, refills = 0, 0
+    want, got = np.zeros(7 * W), np.zeros(7 * W)
+    for step in range(0, 1300, 7):  # past the series' end (t up to 1.3 s, 20 ms samples)
+        i, f = _wind_index(step * 1e-3, 0.02, n)
+        new_i0 = _wind_window(i, i0, window, turb, run, W)
+        refills += new_i0 != i0
+        i0 = new_i0
+        _wind_step(i, f, wm, whole, want, W)
+        _wind_step(i - i0, f, wm, window, got, W)
+        np.testing.assert_array_equal(got, want)
+    assert refills >= (n - 2) // 3  # a window of 3 sample intervals moved along the series
