@@ -149,13 +149,43 @@ def measure(dt_s: float, seconds: float, repeat: int) -> dict[str, object]:
             "load_average": os.getloadavg()[0]}  # fmt: skip
 
 
+def wind_copy(samples: tuple[int, ...] = (71221, 87300, 87500, 115152), repeat: int = 7) -> None:
+    """CPU ms per call of the block's turbulence copy: the whole series (``loop._wind_lanes``)
+    against the time loop's window refilled over the same series (``loop._wind_fill``), for
+    series on both sides of glibc's 32 MiB mmap threshold (docs/performance.md 2f)."""
+    from engine.core.loop import WIND_WINDOW, _wind_fill, _wind_lanes
+
+    run, mean = np.arange(LANES), np.zeros((LANES, 3))
+    for n in samples:
+        turb = np.random.default_rng(1).normal(size=(LANES, n, 3))
+        _wind_lanes(mean, turb, run, LANES)  # compile or load
+        whole, window = [], []
+        for _ in range(repeat):
+            t0 = time.process_time()
+            _wind_lanes(mean, turb, run, LANES)
+            whole.append(time.process_time() - t0)
+            t0 = time.process_time()
+            tb = np.zeros((WIND_WINDOW + 1, 3 * LANES))
+            for i0 in range(0, n, WIND_WINDOW):
+                _wind_fill(tb, turb, run, i0, LANES)
+            window.append(time.process_time() - t0)
+        mib = (n + 1) * 3 * LANES * 8 / 2**20
+        print(f"{n:7d} samples ({mib:4.1f} MiB): whole copy {1e3 * np.median(whole):6.2f} ms, "
+              f"window {1e3 * np.median(window):5.2f} ms (medians of {repeat}), "
+              f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--dt", type=float, default=0.001)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--wind-copy", action="store_true", help="time the turbulence copy only")
     args = parser.parse_args()
+    if args.wind_copy:
+        wind_copy()
+        return
     figures = measure(args.dt, args.seconds, args.repeat)
     if args.json:
         print(json.dumps(figures))
