@@ -94,17 +94,19 @@ class BatchResult:
         return result_of(self.summaries[i], series, self.route, self.vehicles[i], options)
 
 
-#: Cost of one run flown alone, in lanes of a block: a single flight takes about 0.8 s at
-#: dt = 1 ms on the long survey, a lane of a full block about 0.35-0.4 s (measured here,
-#: bench_engine.py and bench_montecarlo.py); 2.5 is that ratio, rounded up.
-SINGLE_RUN_LANES = 2.5
+#: Cost of one run flown alone, in lanes of a block, measured on the long survey
+#: (2026-12-18, docs/benchmarks.md Session 14): a single flight 0.69 s at dt = 1 ms and
+#: 0.088-0.094 s at the fast step (bench_engine.py), a lane of a full block 0.19 s and
+#: 0.027 s in CPU time (ab_inproc.py --mc 16 --dt 0.001: 3.11 s per 16 runs; --mc 32 --dt
+#: 0.01: 0.87 s per 32): 3.3-3.6 lanes, so 3.5 (it was 2.5 when the block kernel was slower).
+SINGLE_RUN_LANES = 3.5
 
 
 def work_plan(n_runs: int) -> list[tuple[Callable[..., None], int]]:
     """The kernel calls that fly ``n_runs`` runs: (kernel, first run) pairs.
 
     Full blocks of LANES runs side by side; the runs left over fly alone when that costs less
-    than a block padded with idle lanes (up to 6 of them), else in one padded block.
+    than a block padded with idle lanes (up to 4 of them), else in one padded block.
     """
     n_full = n_runs // LANES
     tasks: list[tuple[Callable[..., None], int]] = [(fly_block, b * LANES) for b in range(n_full)]

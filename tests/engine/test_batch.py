@@ -197,6 +197,8 @@ def test_work_plan_blocks_and_leftovers() -> None:
         ("single", r) for r in range(96, 100)
     ]
     assert shape(LANES + 9) == [("block", 0), ("block", LANES)]
+    # 5 runs alone cost 17.5 lanes (SINGLE_RUN_LANES 3.5): a padded block is cheaper.
+    assert shape(LANES + 5) == [("block", 0), ("block", LANES)]
     assert all(k in (fly, fly_block) for k, _ in work_plan(37))
 
 
