@@ -122,7 +122,7 @@ def _wind_lanes(mean: np.ndarray, turb: np.ndarray, run: np.ndarray,
         for k in range(3):
             wm[k * W + c] = mean[run[c], k]
     tb = np.zeros((turb.shape[1] + 1, 3 * W))
-    _wind_fill(tb, turb, run, 0, W)
+    _wind_fill(tb, turb, run, np.int64(0), W)  # int64, as the time loop's: one compile
     return wm, tb
 
 
@@ -304,8 +304,10 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     # The turbulence through a window (_wind_window); one row of zeros without turbulence.
     n_turb = turb.shape[1]
     tb = np.zeros((min(n_turb, WIND_WINDOW) + 1 if n_turb > 0 else 1, 3 * W))
-    _wind_fill(tb, turb, run, 0, W)
-    i0 = np.int64(0)  # the window's first sample
+    # The window's first sample; int64 from the start, so that _wind_fill is compiled for
+    # int64 alone, not also for ``Literal[int](0)`` (one compile per lane count, test_cold_start).
+    i0 = np.int64(0)
+    _wind_fill(tb, turb, run, i0, W)
     timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
     legs = leg_table(route)
     lb = np.empty(NLANE_BUF * W)
