@@ -96,7 +96,8 @@ WIND_WINDOW = 1024
 
 
 @njit
-def _wind_fill(tb: np.ndarray, turb: np.ndarray, run: np.ndarray, i0: int, W: int) -> None:
+def _wind_fill(tb: np.ndarray, turb: np.ndarray, run: np.ndarray, i0: int | np.int64,
+               W: int) -> None:  # fmt: skip
     """Rows ``j`` of ``tb`` (m, 3 * W): every lane's turbulence sample ``i0 + j`` (the last
     sample where that is past the end; zeros without turbulence), lane-contiguous.
 
