@@ -56,6 +56,23 @@ SUCCESS_HOOKS: dict[str, Callable[[Session, str, dict[str, Any]], dict[str, Any]
 }
 
 
+async def wait_event(event: asyncio.Event, timeout_s: float) -> bool:
+    """Wait until ``event`` is set (True) or ``timeout_s`` passes (False).
+
+    ``asyncio.timeout``, not ``asyncio.wait_for``: on Python 3.11 ``wait_for`` returns normally
+    when its task is cancelled in the loop iteration in which the event is set, so the cancel is
+    lost (CPython issue #86296, bpo-42130; wait_for was rebuilt on ``timeout`` in 3.12). The
+    dispatcher's loop then ran on after :meth:`Dispatcher.stop` cancelled it, and ``stop`` waited
+    for it forever (a CI run hung at a server's shutdown just after a job ended, 2026-12-18).
+    """
+    try:
+        async with asyncio.timeout(timeout_s):
+            await event.wait()
+    except TimeoutError:
+        return False
+    return True
+
+
 class Dispatcher:
     """Moves jobs from the database queue to the executor and results back.
 
@@ -134,13 +151,10 @@ class Dispatcher:
         """Wait until ``job_id`` ends (or ``timeout_s``); returns whether it ended."""
         event = self._done.setdefault(job_id, asyncio.Event())
         try:
-            await asyncio.wait_for(event.wait(), timeout_s)
-        except TimeoutError:
-            return False
+            return await wait_event(event, timeout_s)
         finally:
             if job_id not in self._inflight:
                 self._done.pop(job_id, None)
-        return True
 
     def simulated_s(self, job_id: str) -> float | None:
         """Simulated time (s) a running job has reached (the mean over a batch's runs); None
@@ -202,8 +216,7 @@ class Dispatcher:
                 await self._fill()
             except Exception:
                 _log.exception("dispatcher iteration failed")
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._wake.wait(), self.settings.dispatch_poll_s)
+            await wait_event(self._wake, self.settings.dispatch_poll_s)
             self._wake.clear()
 
     async def _fill(self) -> None:

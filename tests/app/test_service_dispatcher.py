@@ -109,3 +109,28 @@ async def test_restart_requeues_running_jobs_and_all_finish(settings_factory):
         assert [j["attempts"] for j in jobs[1:]] == [1, 1]
         energies = {j["result"]["summary"]["energy_j"] for j in jobs}
         assert len(energies) == 1
+
+
+async def test_wait_event_keeps_a_cancel_that_comes_with_the_event():
+    """Python 3.11's ``asyncio.wait_for`` loses a cancel made in the loop iteration in which
+    the event is set (CPython #86296); ``wait_event`` must not (it raises CancelledError)."""
+    from app.dispatcher import wait_event
+
+    async def waits_then_runs_on(event: asyncio.Event) -> None:
+        await wait_event(event, 30.0)
+        await asyncio.sleep(3600)  # a loop going on after a lost cancel
+
+    event = asyncio.Event()
+    task = asyncio.create_task(waits_then_runs_on(event))
+    await asyncio.sleep(0.01)
+    event.set()
+    task.cancel()  # the same iteration
+    try:
+        async with asyncio.timeout(5):
+            await task
+    except asyncio.CancelledError:
+        pass
+    else:
+        raise AssertionError("the cancel was lost")
+    assert await wait_event(asyncio.Event(), 0.01) is False
+
