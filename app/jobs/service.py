@@ -148,11 +148,13 @@ def list_jobs(*, session: Session, status: list[JobStatus] | None, vehicle_id: s
 def cancel_job(*, session: Session, job_id: str) -> JobPublic:
     """Cancel a queued or running job (a running one's result will be dropped)."""
     job = _row(session, job_id)
-    if JobStatus(job.status) in TERMINAL:
-        raise JobStateError(f"The job is already {job.status}.")
-    session.execute(update(Job).where(Job.id == job_id, Job.status == job.status)
-                    .values(status=JobStatus.cancelled, finished_at=utcnow()))  # fmt: skip
+    # Whatever the status is now, not the one read above: a server may have claimed the
+    # queued job (now running) in between, and that cancel must not be lost.
+    res = session.execute(update(Job).where(Job.id == job_id, Job.status.not_in(TERMINAL))
+                          .values(status=JobStatus.cancelled, finished_at=utcnow()))  # fmt: skip
     session.refresh(job)
+    if res.rowcount != 1:  # type: ignore[attr-defined]
+        raise JobStateError(f"The job is already {job.status}.")
     return job_public(job)
 
 
