@@ -88,7 +88,9 @@ async def test_async_client_raises_problem_on_invalid_input(api):
 
 @MODULE_LOOP
 async def test_async_client_cancel(api):
-    long = {"mission": {"type": "reference", "name": "long-survey"}}
+    # 64 long surveys (over 10 s of work even on a fast machine): neither can end before its
+    # cancel, whether a worker has claimed it (running) or not (queued).
+    long = {"mission": {"type": "reference", "name": "long-survey"}, "monte_carlo": {"runs": 64}}
     jobs = [await api.predict(long) for _ in range(2)]
     cancelled = [await api.cancel_job(j.id) for j in jobs]
     assert [c.status for c in cancelled] == [JobStatus.cancelled] * 2
