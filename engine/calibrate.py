@@ -3,17 +3,22 @@
 The energy of a mission is close to proportional to k_m (the aerodynamic torque dominates the
 shaft power), so a secant iteration on k_m converges in a few runs. Run::
 
-    python -m engine.calibrate
+    python -m engine.calibrate [--navigation arducopter]
 
-which prints the calibrated value recorded in ``engine.presets.M690A_TORQUE_COEFFICIENT``.
+which prints the calibrated value recorded in ``engine.presets.M690A_TORQUE_COEFFICIENT`` (the
+preset's own lookahead follower), or the value that would go with another navigation model
+(``autopilot.navigation``; docs/navigation.md gives them, the preset keeps its own).
 """
 
 from __future__ import annotations
 
+import argparse
+from dataclasses import replace
+
 from engine.api import SimOptions, simulate
 from engine.presets import M690A
 from engine.reference import LONG_SURVEY, LONG_SURVEY_MEASURED_ENERGY_J
-from engine.vehicle import VehicleParams
+from engine.vehicle import NAVIGATION_MODELS, VehicleParams
 
 __all__ = ["calibrate_torque_coefficient"]
 
@@ -41,6 +46,18 @@ def calibrate_torque_coefficient(vehicle: VehicleParams = M690A, *,
     return k1, e1
 
 
+def main(argv: list[str] | None = None) -> None:
+    """Print the calibrated k_m (``python -m engine.calibrate --help``)."""
+    parser = argparse.ArgumentParser(prog="python -m engine.calibrate", description=__doc__)
+    parser.add_argument("--navigation", default=M690A.autopilot.navigation,
+                        choices=NAVIGATION_MODELS,
+                        help="the M690A's navigation model for the flight")  # fmt: skip
+    args = parser.parse_args(argv)
+    vehicle = M690A.with_changes(autopilot=replace(M690A.autopilot, navigation=args.navigation))
+    k_m, energy = calibrate_torque_coefficient(vehicle)
+    print(f"navigation {args.navigation}: torque_coefficient = {k_m:.6e}  ->  "  # noqa: T201
+          f"long-survey energy {energy:.1f} J")
+
+
 if __name__ == "__main__":
-    k_m, energy = calibrate_torque_coefficient()
-    print(f"torque_coefficient = {k_m:.6e}  ->  long-survey energy {energy:.1f} J")  # noqa: T201
+    main()
