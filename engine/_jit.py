@@ -86,6 +86,14 @@ numba.config.CACHE_DIR = str(cache_dir())  # type: ignore[attr-defined]
 #: hash of this file keys the cache folder, so kernels cached without it are not loaded).
 MEMORY_CHECK_MERGE_THRESHOLD = 10000
 llvm.set_option("", f"-memory-check-merge-threshold={MEMORY_CHECK_MERGE_THRESHOLD}")
+#: LLVM vectorises a loop whose constant trip count is below ``-vectorizer-min-trip-count``
+#: (default 16) only where it needs no runtime checks, and the lane loops need alias checks:
+#: without this the 4-lane kernel (``engine.core.loop.fly_quad``) ran scalar, 490 ns per
+#: lane-step at dt = 1 ms against 240 with it (159 for a 16-lane block; docs/performance.md
+#: §5d). The one- and 16-lane kernels run as fast, bit for bit, with it (§5d). Like the option
+#: above: process-wide, set before the first compile, keys the cache through this file's hash.
+VECTORIZER_MIN_TRIP_COUNT = 4
+llvm.set_option("", f"-vectorizer-min-trip-count={VECTORIZER_MIN_TRIP_COUNT}")
 
 #: The lock file of a cache folder (one per folder numba writes in).
 LOCK_NAME = ".index.lock"

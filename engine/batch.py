@@ -34,7 +34,7 @@ from engine.api import (
 )
 from engine.core import layout as L
 from engine.core.inputs import FlightConfig, flight_config, outputs, run_arrays
-from engine.core.loop import LANES, fly, fly_block
+from engine.core.loop import LANES, QUAD_LANES, fly, fly_block, fly_quad
 from engine.errors import InvalidParameterError
 from engine.mission import MissionSpec, build_route
 from engine.navigation import flight_route
@@ -48,8 +48,9 @@ from engine.turbulence import (
     steps_within,
 )
 from engine.vehicle import VehicleParams
+from engine.workplan import QUAD_CALL_LANES, SINGLE_RUN_LANES, plan_counts
 
-__all__ = ["BatchResult", "simulate_batch", "work_plan"]
+__all__ = ["BatchResult", "simulate_batch", "task_runs", "work_plan"]
 
 
 @dataclass(frozen=True)
@@ -94,28 +95,35 @@ class BatchResult:
         return result_of(self.summaries[i], series, self.route, self.vehicles[i], options)
 
 
-#: Cost of one run flown alone, in lanes of a block, measured on the long survey
-#: (2026-12-18, docs/benchmarks.md Session 14): a single flight 0.69 s at dt = 1 ms and
-#: 0.088-0.094 s at the fast step (bench_engine.py), a lane of a full block 0.19 s and
-#: 0.027 s in CPU time (ab_inproc.py --mc 16 --dt 0.001: 3.11 s per 16 runs; --mc 32 --dt
-#: 0.01: 0.87 s per 32): 3.3-3.6 lanes, so 3.5 (it was 2.5 when the block kernel was slower).
-SINGLE_RUN_LANES = 3.5
+def _widths() -> dict[Callable[..., None], int]:
+    # Looked up at each call (not a module constant): the kernels as this module names them now.
+    return {fly: 1, fly_quad: QUAD_LANES, fly_block: LANES}
 
 
-def work_plan(n_runs: int) -> list[tuple[Callable[..., None], int]]:
-    """The kernel calls that fly ``n_runs`` runs: (kernel, first run) pairs.
-
-    Full blocks of LANES runs side by side; the runs left over fly alone when that costs less
-    than a block padded with idle lanes (up to 4 of them), else in one padded block.
+def work_plan(n_runs: int, threads: int = 1) -> list[tuple[Callable[..., None], int]]:
+    """The kernel calls that fly ``n_runs`` runs on ``threads`` threads: (kernel, first run)
+    pairs, the costliest first (the order the threads take them in): the 16-lane blocks
+    (``fly_block``), 4-lane calls (``fly_quad``) and single runs (``fly``) of
+    :func:`engine.workplan.plan_counts`, the last block or 4-lane call padded where its runs
+    do not fill it. E.g. 100 runs: 6 blocks and a 4-lane call (on 1 or 2 threads); 8 runs: two
+    4-lane calls; 16 runs on 2 threads: four 4-lane calls.
     """
-    n_full = n_runs // LANES
-    tasks: list[tuple[Callable[..., None], int]] = [(fly_block, b * LANES) for b in range(n_full)]
-    left = n_runs - n_full * LANES
-    if left * SINGLE_RUN_LANES < LANES:
-        tasks += [(fly, r) for r in range(n_full * LANES, n_runs)]
-    elif left:
-        tasks.append((fly_block, n_full * LANES))
-    return tasks
+    b, q, s = plan_counts(n_runs, threads)
+    tasks: list[tuple[Callable[..., None], int]] = [(fly_block, i * LANES) for i in range(b)]
+    r0 = b * LANES
+    tasks += [(fly_quad, r0 + i * QUAD_LANES) for i in range(q)]
+    r0 += q * QUAD_LANES
+    return tasks + [(fly, r) for r in range(r0, r0 + s)]
+
+
+def task_runs(kernel: Callable[..., None], r0: int, n_runs: int) -> tuple[int, int]:
+    """The runs ``r0 .. r1 - 1`` that task (``kernel``, ``r0``) of :func:`work_plan` flies."""
+    return r0, min(r0 + _widths()[kernel], n_runs)
+
+
+def _cost(kernel: Callable[..., None]) -> float:
+    """A call of ``kernel``, in lanes of a 16-lane block (:mod:`engine.workplan`)."""
+    return {fly: SINGLE_RUN_LANES, fly_quad: QUAD_CALL_LANES, fly_block: float(LANES)}[kernel]
 
 
 @dataclass(frozen=True)
@@ -143,7 +151,7 @@ class _Tasks:
     and the Dryden filter, both without the GIL) into a buffer of its thread, then flies them,
     then sets the rows after each run's end to NaN. Every run's inputs are checked (and its
     time limit and turbulence length known) before the first task starts
-    (:func:`simulate_batch`). The buffers, one per thread (LANES runs x the longest
+    (:func:`simulate_batch`). The buffers, one per thread (the widest call's runs x the longest
     turbulence), are reused from task to task instead of one array of every run's. The kernel
     writes its outputs into the batch's rows and progress slots from its first run on: the
     same numbers as one call over every run. With first horizons (``max_steps`` below
@@ -165,14 +173,18 @@ class _Tasks:
         self.full_steps = max_steps if full_steps is None else full_steps
         self.flight, self.out, self.summaries = flight, out, summaries
         self.shared, self.slot0 = shared, slot0
-        self.lanes = min(LANES, len(runs))
+        self.lanes = len(runs)  # at most: a task's runs (set_plan: the plan's widest call)
         self.buffers: queue.SimpleQueue[NDArray[np.float64]] = queue.SimpleQueue()
         for _ in range(workers):
             self.buffers.put(np.empty((0, 0, 3)))  # allocated by the first task that takes it
 
+    def set_plan(self, tasks: Sequence[tuple[Callable[..., None], int]]) -> None:
+        """The buffers for ``tasks`` (:func:`work_plan`): as many runs as the widest call's."""
+        self.lanes = min(len(self.runs), max(_widths()[k] for k, _ in tasks))
+
     def fly(self, kernel: Callable[..., None], r0: int) -> None:
         """Prepare and fly the runs of the task (``kernel``, ``r0``) of :func:`work_plan`."""
-        r1 = min(r0 + (LANES if kernel is fly_block else 1), len(self.runs))
+        r0, r1 = task_runs(kernel, r0, len(self.runs))
         runs = [  # the turbulence only planned: filled below, in this thread
             prepare_run(r.mission, r.route, r.vehicle, r.wind, r.options, r.offset, r.scale,
                         draw_turbulence=False, t_max_s=r.t_max_s)
@@ -223,14 +235,15 @@ class _Tasks:
     def _again(self, kernel: Callable[..., None], r0: int, runs: list[RunInputs]) -> None:
         """Fly again, with all their turbulence, the runs from ``r0`` that reached the step
         past their first horizon (``turbulence.steps_within``): each alone, or, when that
-        costs more (:data:`SINGLE_RUN_LANES`), the block again. Bit for bit the flights with
-        all of it, as ``simulate`` does; their progress slots start again from 0."""
+        costs more (:data:`SINGLE_RUN_LANES` against the task's kernel's cost), the task's
+        block (16- or 4-lane) again. Bit for bit the flights with all of it, as ``simulate``
+        does; their progress slots start again from 0."""
         again = [j for j in range(len(runs)) if self.max_steps[r0 + j] < self.full_steps[r0 + j]
                  and self.summaries[r0 + j, L.Y_STEPS] >= self.max_steps[r0 + j]]  # fmt: skip
         if not again:
             return
         groups = [(j, j + 1) for j in again]
-        if kernel is fly_block and len(again) * SINGLE_RUN_LANES >= LANES:
+        if kernel is not fly and len(again) * SINGLE_RUN_LANES >= _cost(kernel):
             groups = [(0, len(runs))]
         noise: dict[tuple[int, int, int], tuple[int, Streams]] = {}
         for a, b in groups:
@@ -241,7 +254,7 @@ class _Tasks:
                 if plan is not None and (plan.seeds not in noise or noise[plan.seeds][0] < plan.n):
                     noise[plan.seeds] = (plan.n, draw_streams(plan.seeds, plan.n))
                 fill_turbulence(plan, None if plan is None else noise[plan.seeds][1], turb[j])
-            self._kernel(fly_block if b - a > 1 else fly, r0 + a, sub, turb,
+            self._kernel(kernel if b - a > 1 else fly, r0 + a, sub, turb,
                          self.full_steps[r0 + a : r0 + b])  # fmt: skip
 
 
@@ -258,8 +271,9 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
     Run ``i`` is exactly ``simulate(mission, vehicles[i], winds[i], options,
     initial_offset=initial_offsets[i])``: each run derives its own gains and turbulence. Runs
     fly in blocks of 16 side by side (the derivatives vectorise across them, about three times
-    the throughput of one run after another), a few left over alone (:func:`work_plan`); the
-    calls go over ``threads`` threads (None: one per core).
+    the throughput of one run after another), those left over in 4-lane blocks or alone
+    (:func:`work_plan`, whichever ends soonest on the threads); the calls go over ``threads``
+    threads (None: one per core).
 
     Parameters
     ----------
@@ -364,12 +378,14 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
     rows = int(max_steps.max()) // out_every + 2
     out = np.empty((n_runs, rows, L.NOUT))  # each task sets its runs' rows after the end to NaN
     summaries = np.zeros((n_runs, L.NY))
-    tasks = work_plan(n_runs)
-    workers = min(len(tasks), threads or os.cpu_count() or 1)
+    n_threads = max(1, threads or os.cpu_count() or 1)
+    tasks = work_plan(n_runs, n_threads)
+    workers = min(len(tasks), n_threads)
     flights = _Tasks(runs, needs, first_steps, flight_config(
         route, mission.lookahead_m, mission.waypoint_radius_m, winds[0].turbulence_dt_s,
         options.dt_s, ctrl_every, out_every), out, summaries, shared, 1 + shared_offset,
         workers, full_steps=max_steps)  # fmt: skip
+    flights.set_plan(tasks)
     # Runs write disjoint rows of the outputs; the kernels release the GIL, so threads fly
     # blocks and single runs at the same time, the blocks first (longest work first).
     if workers <= 1:

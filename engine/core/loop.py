@@ -9,7 +9,8 @@ one row of ``W`` lanes per quantity, so the derivative function, where the time 
 across the runs (:func:`engine.core.dynamics.derivatives`), as do the autopilot
 (:func:`engine.core.autopilot.control`) and the per-step checks (:func:`_monitor`). ``W`` is a
 compile-time literal: 1 for a single flight (:func:`fly`), :data:`LANES` for batches
-(:func:`fly_block`). Guidance switches legs lane by lane, then computes the carrots across the
+(:func:`fly_block`) and :data:`QUAD_LANES` for the runs a batch's blocks leave over
+(:func:`fly_quad`). Guidance switches legs lane by lane, then computes the carrots across the
 lanes (:func:`engine.core.follow.follow_lanes`); a timed route is followed lane by lane. A
 lane does exactly what a single flight of the same run does, so a batch run replayed alone gives
 the same numbers.
@@ -44,6 +45,10 @@ from engine.core.inputs import FlightConfig, Outputs, RunArrays
 #: derivative loop (shorter constant trip counts are compiled for size, without the runtime
 #: alias checks the loop needs).
 LANES = 16
+#: Lanes of the narrow block (:func:`fly_quad`): one AVX2 vector of doubles, for the runs that
+#: do not fill a 16-lane block (``engine.batch.work_plan``). It vectorises only with
+#: ``engine._jit.VECTORIZER_MIN_TRIP_COUNT`` (docs/performance.md §5d).
+QUAD_LANES = 4
 #: Roll or pitch beyond this (rad) counts as loss of control.
 ATTITUDE_LIMIT_RAD = math.radians(80.0)
 #: Depth below the ground plane (m) that counts as a crash.
@@ -252,7 +257,8 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
     """Fly runs ``r0 .. r0+W-1`` of the route side by side; write their outputs and summaries.
 
     Runs are rows of the per-run arrays (:mod:`engine.core.inputs`); lanes past the last run
-    fly copies of run ``r0`` and write nothing. ``W`` (a literal): 1 or :data:`LANES` lanes.
+    fly copies of run ``r0`` and write nothing. ``W`` (a literal): 1, :data:`QUAD_LANES` or
+    :data:`LANES` lanes.
     """
     W = literally(W)
     state0, vp0, gains, wind_mean, turb, yaw0, accel, landing, max_steps = runs
@@ -386,8 +392,9 @@ def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0:
 def fly(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> None:
     """Fly run ``r0`` alone (:func:`simulate_kernel` with one lane).
 
-    Python calls this entry point and :func:`fly_block`, not :func:`simulate_kernel`: the lane
-    count is a literal here, resolved once at compile time rather than at every call.
+    Python calls this entry point, :func:`fly_quad` and :func:`fly_block`, not
+    :func:`simulate_kernel`: the lane count is a literal here, resolved once at compile time
+    rather than at every call.
     """
     simulate_kernel(runs, flight, outputs, r0, 1)
 
@@ -396,3 +403,10 @@ def fly(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> Non
 def fly_block(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> None:
     """Fly runs ``r0 .. r0 + LANES - 1`` side by side (:func:`simulate_kernel`, LANES lanes)."""
     simulate_kernel(runs, flight, outputs, r0, LANES)
+
+
+@njit
+def fly_quad(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> None:
+    """Fly runs ``r0 .. r0 + QUAD_LANES - 1`` side by side (:func:`simulate_kernel`,
+    :data:`QUAD_LANES` lanes): the runs left over from the 16-lane blocks."""
+    simulate_kernel(runs, flight, outputs, r0, QUAD_LANES)

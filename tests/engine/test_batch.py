@@ -183,26 +183,39 @@ def test_shared_offset_places_the_runs_progress() -> None:
                        shared=np.zeros(5), shared_offset=2)  # fmt: skip
 
 
-def test_work_plan_blocks_and_leftovers() -> None:
-    from engine.batch import work_plan
-    from engine.core.loop import fly, fly_block
+def test_work_plan_blocks_quads_and_leftovers() -> None:
+    """The plan that ends soonest on the threads (engine.workplan's measured costs: a single
+    run 3.5 lanes of a block, a 4-lane call 6), of those the least work."""
+    from engine.batch import task_runs, work_plan
+    from engine.core.loop import QUAD_LANES, fly, fly_block, fly_quad
 
-    def shape(n: int) -> list[tuple[str, int]]:
-        return [("block" if k is fly_block else "single", r0) for k, r0 in work_plan(n)]
+    names = {fly: "single", fly_quad: "quad", fly_block: "block"}
 
-    assert shape(3) == [("single", 0), ("single", 1), ("single", 2)]
-    assert shape(10) == [("block", 0)]  # padded: 10 runs alone would cost more than 16 lanes
+    def shape(n: int, threads: int = 1) -> list[tuple[str, int]]:
+        return [(names[k], r0) for k, r0 in work_plan(n, threads)]
+
+    blocks = [("block", r) for r in range(0, 96, LANES)]
+    assert shape(100, 2) == shape(100, 1) == blocks + [("quad", 96)]  # was 4 singles: 55 vs 54
+    assert shape(1) == [("single", 0)] and shape(2, 2) == [("single", 0), ("single", 1)]
+    assert shape(3) == [("quad", 0)]  # 6 lanes' time against 10.5 for 3 alone
+    assert shape(8) == shape(8, 2) == [("quad", 0), ("quad", 4)]  # 12 or 6, against 16
+    assert shape(10) == [("block", 0)]  # 16, against 18 for three 4-lane calls
+    assert shape(10, 2) == [("quad", 0), ("quad", 4), ("single", 8), ("single", 9)]  # 9.5
     assert shape(LANES) == [("block", 0)]
-    assert shape(100) == [("block", r) for r in range(0, 96, LANES)] + [
-        ("single", r) for r in range(96, 100)
-    ]
-    assert shape(LANES + 9) == [("block", 0), ("block", LANES)]
-    # 5 runs alone cost 17.5 lanes (SINGLE_RUN_LANES 3.5): a padded block is cheaper.
-    assert shape(LANES + 5) == [("block", 0), ("block", LANES)]
-    assert all(k in (fly, fly_block) for k, _ in work_plan(37))
+    assert shape(LANES, 2) == [("quad", r) for r in range(0, LANES, QUAD_LANES)]  # 12 vs 16
+    assert shape(17, 2) == [("block", 0), ("single", 16)]  # 15.5 for quads: within 5 %
+    assert shape(20) == shape(20, 2) == [("block", 0), ("quad", 16)]
+    assert shape(33) == shape(33, 2) == [("block", 0), ("block", 16), ("single", 32)]
+    for n in (1, 3, 5, 7, 13, 15, 16, 17, 21, 37, 64, 100, 250):
+        for threads in (1, 2, 3, 8):  # every run in exactly one call, no call without a run
+            plan = work_plan(n, threads)
+            covered = [r for k, r0 in plan for r in range(*task_runs(k, r0, n))]
+            assert covered == list(range(n)), (n, threads, plan)
+            costs = [{fly: 3.5, fly_quad: 6.0, fly_block: 16.0}[k] for k, _ in plan]
+            assert costs == sorted(costs, reverse=True)  # the costliest first
 
 
-@pytest.mark.parametrize("n", [LANES + 3, 10])  # a block and 3 runs alone; one padded block
+@pytest.mark.parametrize("n", [LANES + 3, 10])  # a block, a padded 4-lane call; 4-lane, alone
 def test_each_run_of_blocks_over_threads_is_the_run_alone_whatever_its_turbulence(n: int) -> None:
     """Each task fills its runs' turbulence where it flies them (engine.batch._Tasks): runs
     with their own seeds, shared seeds, no turbulence, no wind, and a longer time limit (more

@@ -30,7 +30,7 @@ def _winds(n: int, strong: set[int]) -> list[WindSpec]:
 def _kernel_calls(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, int]]:
     """(kernel, runs) of each kernel call of the batch (a spy on the real kernels)."""
     calls: list[tuple[str, int]] = []
-    for name in ("fly", "fly_block"):
+    for name in ("fly", "fly_quad", "fly_block"):
         real = getattr(batch_mod, name)
 
         def spy(runs, flight, outputs, r0, _real=real, _name=name):  # type: ignore[no-untyped-def]
@@ -51,6 +51,7 @@ def _assert_same(got, want) -> None:  # type: ignore[no-untyped-def]
     (set(), []),                                    # none outlives it: one pass
     ({3, 17}, [("fly", 1), ("fly", 1)]),            # two alone: one of the block, one left over
     (set(range(9)), [("fly_block", LANES)]),        # most of a block: the block again
+    ({16, 17}, [("fly_quad", 2)]),                  # the padded 4-lane call's both: it again
 ])  # fmt: skip
 def test_runs_past_the_first_horizon_are_flown_again_bit_for_bit(monkeypatch, strong, again):
     n = LANES + 2
@@ -59,7 +60,7 @@ def test_runs_past_the_first_horizon_are_flown_again_bit_for_bit(monkeypatch, st
     want = simulate_batch(LINE, vehicles, winds, OPTIONS, threads=2)
     calls = _kernel_calls(monkeypatch)
     got = simulate_batch(LINE, vehicles, winds, OPTIONS, threads=2, first_horizon=True)
-    first = [("fly_block", LANES), ("fly", 1), ("fly", 1)]
+    first = [("fly_block", LANES), ("fly_quad", 2)]  # the 2 left over in a padded 4-lane call
     assert sorted(calls) == sorted(first + again)
     _assert_same(got, want)
     assert [got.outcomes[i] == "time_limit" for i in range(n)] == [i in strong for i in range(n)]
@@ -76,7 +77,9 @@ def test_a_forced_short_horizon_flies_every_run_again_with_the_same_results(monk
     monkeypatch.setattr(batch_mod, "first_horizon_s", lambda nominal_s, t_max_s: nominal_s / 3)
     calls = _kernel_calls(monkeypatch)
     got = simulate_batch(LINE, vehicles, winds, OPTIONS, shared=shared_got, first_horizon=True)
-    assert ("fly_block", LANES) in calls[1:] and len(calls) > 4
+    # The block and the padded 4-lane call (3 runs), each flown again whole (most of their
+    # runs reached the horizon: cheaper than alone).
+    assert sorted(calls) == sorted([("fly_block", LANES), ("fly_quad", 3)] * 2)
     _assert_same(got, want)
     np.testing.assert_array_equal(shared_got, shared_want)
 
@@ -98,7 +101,7 @@ def test_a_monte_carlo_is_unchanged_by_its_first_horizon(monkeypatch):
     monkeypatch.setattr(batch_mod, "first_horizon_s", lambda nominal_s, t_max_s: nominal_s / 3)
     calls = _kernel_calls(monkeypatch)
     again = mc()
-    assert len(calls) > 4  # flown again
+    assert sorted(calls) == sorted([("fly_block", LANES), ("fly_quad", 2)] * 2)  # flown again
     for other in (whole, again):
         np.testing.assert_array_equal(got.status, other.status)
         np.testing.assert_array_equal(got.results, other.results)
