@@ -5,8 +5,9 @@ A request reaches four groups of compiled entry points (``engine.core``):
 - ``block``: ``fly_block``, the 16-lane block kernel (batches, Monte-Carlo, sweeps, the point
   of no return);
 - ``quad``: ``fly_quad``, the 4-lane kernel (the runs of a batch that do not fill a block,
-  batches of a few runs: ``engine.batch.work_plan``); a whole kernel's compile of its own,
-  like the block's, so a group of its own: the first of two compile processes done takes it;
+  batches of a few runs: ``engine.batch.work_plan``): a whole kernel's compile, second only to
+  the block's (19 s against 26 s and 13 s for ``single``, one after another on an empty cache,
+  2026-12-18, docs/performance.md §5d), so a group of its own, second in :data:`GROUPS`;
 - ``single``: ``fly``, one run alone (every prediction, a batch's left-over runs), the
   turbulence filter ``dryden_ned``, and ``hover_power`` and ``hover_discharge`` (every
   prediction's go / no-go, ``engine.feasibility``: the endurance kernels; they share the
@@ -85,7 +86,7 @@ def _open_loop() -> None:
 
 
 #: The groups, costliest first: name -> the call that compiles (or loads) them.
-GROUPS: dict[str, Callable[[], None]] = {"block": _block, "single": _single, "quad": _quad,
+GROUPS: dict[str, Callable[[], None]] = {"block": _block, "quad": _quad, "single": _single,
                                           "open_loop": _open_loop}  # fmt: skip
 
 #: The lane counts every kernel compiles for (``engine.core.loop``: ``fly``, ``fly_quad``,
