@@ -12,7 +12,7 @@ The old engine is copied to a temporary folder as the package ``engine_ab_a`` (i
 rewritten), so that it compiles and caches its kernels apart from this checkout's. ``--single``
 times ``simulate`` of the long survey instead (one lane, the scalar path); ``--mc N`` the whole
 ``run_monte_carlo`` of N disturbed long surveys on one thread (turbulence and unpacking
-included); ``--phase NAME`` one phase of a step (``engine.core.profile.PHASES``: control,
+included; ``--threads T`` on T threads, ``--wall`` timed by the wall clock); ``--phase NAME`` one phase of a step (``engine.core.profile.PHASES``: control,
 guidance, derivatives, ...) repeated ``--reps`` times on the same 16 lanes, ns per lane and
 call (the screen for a change that touches one phase only). ``--turb-samples N`` (block) repeats
 each run's turbulence to N samples: the series of a longer mission (the kernel's copy of it).
@@ -109,8 +109,10 @@ def single_call(pkg: str, dt_s: float) -> tuple[Any, tuple[Any, ...], int]:
     return api.simulate, (ref.mission, presets.M690A, ref.wind, api.SimOptions(dt_s=dt_s)), 1
 
 
-def mc_call(pkg: str, dt_s: float, runs: int) -> tuple[Any, tuple[Any, ...], int]:
-    """``run_monte_carlo`` of ``runs`` disturbed long surveys in package ``pkg``, 1 thread."""
+def mc_call(pkg: str, dt_s: float, runs: int,
+            threads: int = 1) -> tuple[Any, tuple[Any, ...], int]:  # fmt: skip
+    """``run_monte_carlo`` of ``runs`` disturbed long surveys in package ``pkg`` on
+    ``threads`` threads."""
     api = importlib.import_module(f"{pkg}.api")
     mc = importlib.import_module(f"{pkg}.montecarlo")
     presets = importlib.import_module(f"{pkg}.presets")
@@ -119,7 +121,7 @@ def mc_call(pkg: str, dt_s: float, runs: int) -> tuple[Any, tuple[Any, ...], int
     def call() -> None:
         options, spec = api.SimOptions(dt_s=dt_s), scenario.spec(runs=runs)
         mc.run_monte_carlo(scenario.mission, presets.M690A, scenario.wind, options, spec,
-                           threads=1)  # fmt: skip
+                           threads=threads)  # fmt: skip
 
     return call, (), 1
 
@@ -162,6 +164,8 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=60)
     parser.add_argument("--single", action="store_true")
     parser.add_argument("--mc", type=int, default=0, help="time run_monte_carlo of N runs")
+    parser.add_argument("--threads", type=int, default=1, help="--mc: on this many threads")
+    parser.add_argument("--wall", action="store_true", help="wall time, not CPU time")
     parser.add_argument("--phase", default="", help="time one phase (engine.core.profile)")
     parser.add_argument("--reps", type=int, default=20000, help="calls per --phase timing")
     parser.add_argument(
@@ -177,18 +181,19 @@ def main() -> None:
         if a.phase:
             get = phase_call(pkg, a.dt, a.phase, a.reps)
         elif a.mc:
-            get = mc_call(pkg, a.dt, a.mc)
+            get = mc_call(pkg, a.dt, a.mc, a.threads)
         else:
             get = (single_call(pkg, a.dt) if a.single
                    else block_args(pkg, a.dt, a.seconds, a.turb_samples))  # fmt: skip
         func, args, n = get
         func(*args)  # compile or load
         sides[name] = (func, args, n, [])
+    clock = time.perf_counter if a.wall else time.process_time
     for _ in range(a.pairs):
         for func, args, _n, times in sides.values():
-            t0 = time.process_time()
+            t0 = clock()
             func(*args)
-            times.append(time.process_time() - t0)
+            times.append(clock() - t0)
     whole = a.single or a.mc > 0
     unit = 1.0 if whole else 1e9
     result: dict[str, object] = {
@@ -196,9 +201,11 @@ def main() -> None:
         "pairs": a.pairs,
         "single": a.single,
         "mc_runs": a.mc,
+        "threads": a.threads,
+        "clock": "wall" if a.wall else "CPU",
         "phase": a.phase,
         "unit": (
-            "s per call (CPU)"
+            f"s per call ({'wall' if a.wall else 'CPU'})"
             if whole
             else "ns per lane and call (CPU)"
             if a.phase
