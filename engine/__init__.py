@@ -31,6 +31,7 @@ from engine.comparison import (
     theil_inequality,
     wrap_angle_rad,
 )
+from engine.core.loop import QUAD_LANES
 from engine.core.rotor import forward_flight_corrections
 from engine.errors import EngineError, InvalidParameterError
 from engine.feasibility import Reserve
@@ -98,6 +99,7 @@ __all__ = [
     "PACK_FIELDS",
     "PAPER_TURBULENCE_SEEDS",
     "PRESETS",
+    "QUAD_LANES",
     "RAD_S_PER_RPM",
     "REFERENCE_MISSIONS",
     "RESULT_COLUMNS",

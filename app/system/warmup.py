@@ -58,8 +58,7 @@ def _block() -> None:
 
 
 def _quad() -> None:
-    from engine import M690A, MissionSpec, SimOptions, WindSpec, simulate_batch
-    from engine.core.loop import QUAD_LANES
+    from engine import M690A, QUAD_LANES, MissionSpec, SimOptions, WindSpec, simulate_batch
 
     mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
     wind = WindSpec(speed_m_s=1.0, turbulence=True)
@@ -144,8 +143,9 @@ def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def specialised(reports: Sequence[dict[str, Any]]) -> dict[str, int]:
-    """The kernel functions (``module.function``) the warm-up compiled more than :data:`LANE_COUNTS` times, and how
-    many signatures, over its processes (a signature two processes compiled counts once).
+    """The kernel functions (``module.function``) the warm-up compiled more than
+    :data:`LANE_COUNTS` times, and how many signatures, over its processes (a signature two
+    processes compiled counts once).
 
     Each kernel compiles once per lane count (1, 4 and ``engine.LANES``: :data:`LANE_COUNTS`)
     but for a callee specialised on a literal argument (an index passed as a constant ``3`` is

@@ -12,8 +12,9 @@ The old engine is copied to a temporary folder as the package ``engine_ab_a`` (i
 rewritten), so that it compiles and caches its kernels apart from this checkout's. ``--single``
 times ``simulate`` of the long survey instead (one lane, the scalar path); ``--mc N`` the whole
 ``run_monte_carlo`` of N disturbed long surveys on one thread (turbulence and unpacking
-included; ``--threads T`` on T threads, ``--wall`` timed by the wall clock); ``--phase NAME`` one phase of a step (``engine.core.profile.PHASES``: control,
-guidance, derivatives, ...) repeated ``--reps`` times on the same 16 lanes, ns per lane and
+included; ``--threads T`` on T threads, ``--wall`` timed by the wall clock); ``--phase NAME``
+one phase of a step (``engine.core.profile.PHASES``: control, guidance, derivatives, ...)
+repeated ``--reps`` times on the same 16 lanes, ns per lane and
 call (the screen for a change that touches one phase only). ``--turb-samples N`` (block) repeats
 each run's turbulence to N samples: the series of a longer mission (the kernel's copy of it).
 """

@@ -74,6 +74,32 @@ def test_runs_flown_in_vectorised_blocks_equal_the_runs_alone() -> None:
     assert len(set(batch.energy_j.tolist())) == n  # every lane flew its own run
 
 
+def test_runs_flown_in_4_lane_calls_equal_the_runs_alone() -> None:
+    """7 runs on one thread fly as two 4-lane calls (``fly_quad``), the second with a padded
+    lane: each run bit for bit the run flown alone, the padded lane writes nothing (its run's
+    progress slot is that of the 7th run, the slot after it untouched)."""
+    from engine.batch import work_plan
+    from engine.core.loop import QUAD_LANES, fly_quad
+
+    n = 2 * QUAD_LANES - 1
+    assert work_plan(n, 1) == [(fly_quad, 0), (fly_quad, QUAD_LANES)]
+    rng = np.random.default_rng(11)
+    vehicles = [M690A.with_changes(mass_kg=M690A.mass_kg * (1.0 + 0.05 * rng.standard_normal()))
+                for _ in range(n)]  # fmt: skip
+    winds = [WindSpec(speed_m_s=abs(4.0 + rng.standard_normal()), turbulence=i != 2,
+                      from_azimuth_rad=rng.uniform(0.0, 6.0)) for i in range(n)]  # fmt: skip
+    offsets = 0.05 * rng.standard_normal((n, len(OFFSET_COLUMNS)))
+    shared = np.full(n + 2, -7.0)
+    shared[0] = 0.0
+    batch = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST, initial_offsets=offsets,
+                           threads=1, shared=shared)  # fmt: skip
+    assert batch.outcomes == ["completed"] * n
+    _assert_each_run_equals_it_flown_alone(batch, vehicles, winds, offsets)
+    assert len(set(batch.energy_j.tolist())) == n
+    np.testing.assert_array_equal(shared[1 : n + 1], batch.flight_time_s)
+    assert shared[n + 1] == -7.0
+
+
 def test_thread_count_does_not_change_the_numbers() -> None:
     vehicles, winds, offsets = _runs()
     one = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST, initial_offsets=offsets,
@@ -195,7 +221,7 @@ def test_work_plan_blocks_quads_and_leftovers() -> None:
         return [(names[k], r0) for k, r0 in work_plan(n, threads)]
 
     blocks = [("block", r) for r in range(0, 96, LANES)]
-    assert shape(100, 2) == shape(100, 1) == blocks + [("quad", 96)]  # was 4 singles: 55 vs 54
+    assert shape(100, 2) == shape(100, 1) == [*blocks, ("quad", 96)]  # was 4 singles: 55 vs 54
     assert shape(1) == [("single", 0)] and shape(2, 2) == [("single", 0), ("single", 1)]
     assert shape(3) == [("quad", 0)]  # 6 lanes' time against 10.5 for 3 alone
     assert shape(8) == shape(8, 2) == [("quad", 0), ("quad", 4)]  # 12 or 6, against 16
