@@ -223,7 +223,7 @@ def test_work_plan_blocks_quads_and_leftovers() -> None:
     blocks = [("block", r) for r in range(0, 96, LANES)]
     assert shape(100, 2) == shape(100, 1) == [*blocks, ("quad", 96)]  # was 4 singles: 55 vs 54
     assert shape(1) == [("single", 0)] and shape(2, 2) == [("single", 0), ("single", 1)]
-    assert shape(3) == [("quad", 0)]  # 6 lanes' time against 10.5 for 3 alone
+    assert shape(3) == shape(4) == [("quad", 0)]  # 6 lanes' time against 10.5 and 14 alone
     assert shape(8) == shape(8, 2) == [("quad", 0), ("quad", 4)]  # 12 or 6, against 16
     assert shape(10) == [("block", 0)]  # 16, against 18 for three 4-lane calls
     assert shape(10, 2) == [("quad", 0), ("quad", 4), ("single", 8), ("single", 9)]  # 9.5
