@@ -17,13 +17,13 @@ which moves less with other processes' load than the wall time) and ``load_avera
 ``peak_rss_10ms_mib``, the process's peak resident memory after the dt = 10 ms run.
 
 ``--stages DT`` instead times the stages of one ``run_monte_carlo`` at step DT (2 threads): the
-stage functions wrapped (the kernels ``fly_block`` and ``fly``, ``prepare_run``, the turbulence,
-``simulate_batch``), each call's thread, wall interval and thread CPU time recorded; it prints
-what the main thread did before the first kernel started and after the last ended (serial:
-nothing else runs then), the per-stage totals by thread, and each thread's kernel calls in
-order (is the end balanced?), and ``before_first_kernel``: per stage and thread, the calls
-that started before the first kernel, their first start and last end (s). It works on an older
-engine too (``PYTHONPATH`` as above).
+stage functions wrapped (the kernels ``fly_block``, ``fly_quad`` and ``fly``, ``prepare_run``,
+the turbulence, ``simulate_batch``), each call's thread, wall interval and thread CPU time
+recorded; it prints what the main thread did before the first kernel started and after the
+last ended (serial: nothing else runs then), the per-stage totals by thread, and each thread's
+kernel calls in order (is the end balanced?), and ``before_first_kernel``: per stage and
+thread, the calls that started before the first kernel, their first start and last end (s). It
+works on an older engine too (``PYTHONPATH`` as above).
 ``--turbulence`` times the Dryden filter of one long-survey run (the first run's plan): the
 one-pass ``dryden_ned`` against ``dryden_series`` then ``body_to_ned``, best of 30, thread CPU,
 and into a fresh 16-run buffer (page faults). ``--inputs`` times the Monte-Carlo's main-thread
@@ -168,6 +168,8 @@ def stage_profile(runs: int, dt_s: float, threads: int) -> dict[str, object]:
 
     wrap(batch_mod, "fly_block", "kernel")
     wrap(batch_mod, "fly", "kernel")
+    if hasattr(batch_mod, "fly_quad"):  # the 4-lane kernel (docs/performance.md §5d)
+        wrap(batch_mod, "fly_quad", "kernel")
     wrap(batch_mod, "prepare_run", "prepare_run")
     wrap(mc_mod, "simulate_batch", "simulate_batch")
     if hasattr(batch_mod, "fill_turbulence"):  # turbulence made in the tasks' threads
