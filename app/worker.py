@@ -31,6 +31,7 @@ from app.jobs.registry import JobKind, error_of, resolve
 from app.lifeline import die_with_parent
 from app.system.kernels import worker_report
 from app.system.warmup import warm_all
+from engine import use_quad
 
 __all__ = ["JobCall", "init_worker", "ping", "run_job", "warm_report", "warm_up"]
 
@@ -62,7 +63,9 @@ def init_worker(parent_pid: int, warm: bool) -> None:
 def warm_up() -> None:
     """Compile (or load from the numba cache) every kernel a request can reach: one tiny call
     of each group of :mod:`app.system.warmup` (single run with its go / no-go, block of lanes,
-    open loop)."""
+    open loop). Batches here fly no 4-lane calls (``engine.batch.use_quad``): that kernel is
+    not warmed, its compile would push a fresh clone's first start past 30 s."""
+    use_quad(False)
     warm_all()
     _TIMES["warm"] = time.time()
 

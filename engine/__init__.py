@@ -20,7 +20,7 @@ Two functions are exported under a name that does not hide their module:
 
 from engine._jit import cache_dir as kernel_cache_dir
 from engine.api import LANES, OFFSET_COLUMNS, nominal_duration_s, simulate
-from engine.batch import BatchResult, simulate_batch
+from engine.batch import BatchResult, simulate_batch, use_quad
 from engine.battery import ShepherdParams, terminal_voltage
 from engine.chemistry import CHEMISTRIES, PACK_FIELDS, PackSpec, pack_params
 from engine.comparison import (
@@ -174,5 +174,6 @@ __all__ = [
     "sweep_values",
     "terminal_voltage",
     "theil_inequality",
+    "use_quad",
     "wrap_angle_rad",
 ]

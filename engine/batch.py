@@ -50,7 +50,7 @@ from engine.turbulence import (
 from engine.vehicle import VehicleParams
 from engine.workplan import QUAD_CALL_LANES, SINGLE_RUN_LANES, plan_counts
 
-__all__ = ["BatchResult", "simulate_batch", "task_runs", "work_plan"]
+__all__ = ["BatchResult", "simulate_batch", "task_runs", "use_quad", "work_plan"]
 
 
 @dataclass(frozen=True)
@@ -100,15 +100,33 @@ def _widths() -> dict[Callable[..., None], int]:
     return {fly: 1, fly_quad: QUAD_LANES, fly_block: LANES}
 
 
+#: Whether this process's work plans may fly 4-lane calls (:func:`use_quad`).
+_QUAD = [True]
+
+
+def use_quad(enabled: bool) -> bool:
+    """Let this process's batches fly 4-lane calls (``fly_quad``), or not; the setting before.
+
+    On by default: a script compiles the 4-lane kernel (once, into the numba cache) at the
+    first batch that uses it. The service's workers turn it off (``app.worker.warm_up``): the
+    kernel is not among those they warm, since its compile (~19 s) would push a fresh clone's
+    first start past 30 s (docs/performance.md §5d); their plans then use 16-lane blocks and
+    single runs only, and compile nothing.
+    """
+    before, _QUAD[0] = _QUAD[0], bool(enabled)
+    return before
+
+
 def work_plan(n_runs: int, threads: int = 1) -> list[tuple[Callable[..., None], int]]:
     """The kernel calls that fly ``n_runs`` runs on ``threads`` threads: (kernel, first run)
     pairs, the costliest first (the order the threads take them in): the 16-lane blocks
     (``fly_block``), 4-lane calls (``fly_quad``) and single runs (``fly``) of
     :func:`engine.workplan.plan_counts`, the last block or 4-lane call padded where its runs
     do not fill it. E.g. 100 runs: 6 blocks and a 4-lane call (on 1 or 2 threads); 8 runs: two
-    4-lane calls; 16 runs on 2 threads: four 4-lane calls.
+    4-lane calls; 16 runs on 2 threads: four 4-lane calls. No 4-lane call where
+    :func:`use_quad` turned them off.
     """
-    b, q, s = plan_counts(n_runs, threads)
+    b, q, s = plan_counts(n_runs, threads, _QUAD[0])
     tasks: list[tuple[Callable[..., None], int]] = [(fly_block, i * LANES) for i in range(b)]
     r0 = b * LANES
     tasks += [(fly_quad, r0 + i * QUAD_LANES) for i in range(q)]

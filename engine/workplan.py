@@ -43,11 +43,12 @@ def _makespan(costs: list[float], threads: int) -> float:
 PLAN_TOLERANCE = 0.05
 
 
-def _plans(n_runs: int, threads: int) -> list[tuple[int, int, int]]:
+def _plans(n_runs: int, threads: int, quad: bool) -> list[tuple[int, int, int]]:
     """The (blocks, 4-lane calls, single runs) that fly ``n_runs`` runs, none with a call that
     holds no run (padded: the last block or 4-lane call only, and then no call after it).
     From ``threads + 1`` blocks fewer than the full ones, up to ``4 threads + 4`` 4-lane
-    calls and as many single runs: more cannot shorten the tail of the plan."""
+    calls and as many single runs: more cannot shorten the tail of the plan. Not ``quad``: no
+    4-lane call."""
     limit = 4 * threads + 4
     plans = []
     for b in range(max(0, n_runs // LANES - threads - 1), -(-n_runs // LANES) + 1):
@@ -55,16 +56,17 @@ def _plans(n_runs: int, threads: int) -> list[tuple[int, int, int]]:
         if rest <= 0:
             plans.append((b, 0, 0))  # the last block padded (or full)
             continue
-        for q in range(min(-(-rest // QUAD_LANES), limit) + 1):
+        for q in range(min(-(-rest // QUAD_LANES), limit) + 1 if quad else 1):
             s = max(0, rest - q * QUAD_LANES)  # 0: the last 4-lane call padded (or full)
             if s <= limit:
                 plans.append((b, q, s))
     return plans
 
 
-def plan_counts(n_runs: int, threads: int = 1) -> tuple[int, int, int]:
+def plan_counts(n_runs: int, threads: int = 1, quad: bool = True) -> tuple[int, int, int]:
     """(16-lane blocks, 4-lane calls, single runs) to fly ``n_runs`` runs on ``threads``
-    threads (``engine.batch.work_plan`` makes them kernel calls).
+    threads (``engine.batch.work_plan`` makes them kernel calls); no 4-lane call unless
+    ``quad``.
 
     Of the plans of :func:`_plans`, those whose last task ends within
     :data:`PLAN_TOLERANCE` of the soonest (:func:`_makespan` with the measured costs
@@ -73,7 +75,7 @@ def plan_counts(n_runs: int, threads: int = 1) -> tuple[int, int, int]:
     """
     threads = max(1, threads)
     scored = []
-    for b, q, s in _plans(n_runs, threads):
+    for b, q, s in _plans(n_runs, threads, quad):
         costs = [float(LANES)] * b + [QUAD_CALL_LANES] * q + [SINGLE_RUN_LANES] * s
         scored.append((_makespan(costs, threads), sum(costs), b + q + s, (b, q, s)))
     soonest = min(x[0] for x in scored)

@@ -135,8 +135,7 @@ def record_compile(state: CacheState, compile_s: float, report: dict[str, Any]) 
     ``compiled``, ``loaded`` from what the cache held before, ``shared`` between its processes,
     ``full`` (nothing loaded from before: ``compile_s`` measured a whole compile, which
     :func:`inspect_cache` may then give as the next estimate) and ``processes``; with
-    ``specialised``, the kernels compiled more than once per lane count
-    (``warmup.specialised``), if given.
+    ``specialised``, the kernels compiled more than twice (``warmup.specialised``), if given.
     """
     body = {"compile_s": round(compile_s, 1), "compiled": report.get("compiled"),
             "loaded": report.get("loaded"), "shared": report.get("shared"),

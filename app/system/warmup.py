@@ -1,13 +1,9 @@
 """Warming the numba kernels: every kernel a request can reach, in groups that compile apart.
 
-A request reaches four groups of compiled entry points (``engine.core``):
+A request reaches three groups of compiled entry points (``engine.core``):
 
 - ``block``: ``fly_block``, the 16-lane block kernel (batches, Monte-Carlo, sweeps, the point
   of no return);
-- ``quad``: ``fly_quad``, the 4-lane kernel (the runs of a batch that do not fill a block,
-  batches of a few runs: ``engine.batch.work_plan``): a whole kernel's compile, second only to
-  the block's (19 s against 26 s and 13 s for ``single``, one after another on an empty cache,
-  2026-12-18, docs/performance.md §5d), so a group of its own, second in :data:`GROUPS`;
 - ``single``: ``fly``, one run alone (every prediction, a batch's left-over runs), the
   turbulence filter ``dryden_ned``, and ``hover_power`` and ``hover_discharge`` (every
   prediction's go / no-go, ``engine.feasibility``: the endurance kernels; they share the
@@ -18,7 +14,7 @@ A request reaches four groups of compiled entry points (``engine.core``):
 Each group is one tiny call of the public engine function; numbers (dt, wind, masses) are not
 part of a compiled signature, so a tiny flight at dt = 10 ms compiles what a long one at 1 ms
 runs (``tests/app/test_cold_start.py`` checks that requests after the warm-up compile nothing).
-The groups share only small callees (``derivatives`` is compiled per lane count, 1, 4 or 16), so
+The groups share only small callees (``derivatives`` is compiled per lane count, 1 or 16), so
 they compile in parallel processes (:func:`compile_groups`, used by the server on a cold cache);
 ``engine._jit`` makes their concurrent writes to the cache folder safe.
 
@@ -57,15 +53,6 @@ def _block() -> None:
     simulate_batch(mission, [M690A] * LANES, [wind] * LANES, SimOptions(dt_s=0.01), threads=1)
 
 
-def _quad() -> None:
-    from engine import M690A, QUAD_LANES, MissionSpec, SimOptions, WindSpec, simulate_batch
-
-    mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
-    wind = WindSpec(speed_m_s=1.0, turbulence=True)
-    simulate_batch(mission, [M690A] * QUAD_LANES, [wind] * QUAD_LANES, SimOptions(dt_s=0.01),
-                   threads=1)  # fmt: skip (one 4-lane call: engine.batch.work_plan)
-
-
 def _single() -> None:
     from engine import M690A, MissionSpec, SimOptions, WindSpec, assess_feasibility, simulate
 
@@ -85,12 +72,8 @@ def _open_loop() -> None:
 
 
 #: The groups, costliest first: name -> the call that compiles (or loads) them.
-GROUPS: dict[str, Callable[[], None]] = {"block": _block, "quad": _quad, "single": _single,
+GROUPS: dict[str, Callable[[], None]] = {"block": _block, "single": _single,
                                           "open_loop": _open_loop}  # fmt: skip
-
-#: The lane counts every kernel compiles for (``engine.core.loop``: ``fly``, ``fly_quad``,
-#: ``fly_block``): :func:`specialised` counts the kernels compiled more often than this.
-LANE_COUNTS = 3
 
 
 def warm_group(name: str) -> dict[str, Any]:
@@ -143,21 +126,20 @@ def summarize(reports: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def specialised(reports: Sequence[dict[str, Any]]) -> dict[str, int]:
-    """The kernel functions (``module.function``) the warm-up compiled more than
-    :data:`LANE_COUNTS` times, and how many signatures, over its processes (a signature two
-    processes compiled counts once).
+    """The kernel functions (``module.function``) the warm-up compiled more than twice, and how
+    many signatures, over its processes (a signature two processes compiled counts once).
 
-    Each kernel compiles once per lane count (1, 4 and ``engine.LANES``: :data:`LANE_COUNTS`)
-    but for a callee specialised on a literal argument (an index passed as a constant ``3`` is
-    typed ``Literal[int](3)``: one compile per value, issue 15): ``autopilot._slew`` (12) and
-    ``_shape`` (9) on purpose (docs/benchmarks.md: one shared compile of them flew a single
+    Each kernel compiles once per lane count (1 and ``engine.LANES``: 2) but for a callee
+    specialised on a literal argument (an index passed as a constant ``3`` is typed
+    ``Literal[int](3)``: one compile per value, issue 15): ``autopilot._slew`` (8) and
+    ``_shape`` (6) on purpose (docs/benchmarks.md: one shared compile of them flew a single
     run ~4 % slower); any other is a cold start's compile paid for nothing.
     """
     compiled: set[str] = set()
     for r in reports:
         compiled.update(r["compiled_keys"])
     counts = Counter(key.split("(", 1)[0] for key in compiled)
-    return {name: n for name, n in sorted(counts.items()) if n > LANE_COUNTS}
+    return {name: n for name, n in sorted(counts.items()) if n > 2}
 
 
 def compile_groups(pool: ProcessPoolExecutor,
@@ -230,9 +212,9 @@ def record(state: CacheState, compile_s: float,
     total = summarize(reports) | {"specialised": specialised(reports)}
     record_compile(state, compile_s, total)
     _log.info("kernels compiled in %.1f s by %d processes (%d kernel signatures compiled, %d "
-              "loaded from an earlier cache, %d shared between them; more than %d of %s)",
+              "loaded from an earlier cache, %d shared between them; more than 2 of %s)",
               compile_s, total["processes"], total["compiled"], total["loaded"], total["shared"],
-              LANE_COUNTS, total["specialised"])  # fmt: skip
+              total["specialised"])  # fmt: skip
     compiled: dict[int, int] = {}
     for r in reports:
         compiled[r["pid"]] = compiled.get(r["pid"], 0) + r["compiled"]

@@ -104,7 +104,7 @@ def _requests() -> dict[str, Any]:
     winds = [WindSpec(speed_m_s=3.0, turbulence=i % 2 == 0, seeds=(i, i + 1, i + 2))
              for i in range(20)]  # fmt: skip
     batch = simulate_batch(mission, [M690A] * 20, winds, SimOptions(dt_s=0.002), threads=2)
-    assert len(batch) == 20  # one block of 16 and a 4-lane call (engine.batch.work_plan)
+    assert len(batch) == 20  # one block of 16 and 4 runs alone (engine.batch.work_plan)
     n = 400
     t = np.arange(n) * 0.05
     euler = np.column_stack([0.02 * np.sin(t), 0.03 * np.cos(t), 0.1 * t])
@@ -162,13 +162,12 @@ def test_first_start_compiles_once_and_says_so(
     marker = json.loads(marker_file.read_text())
     assert marker["full"] is True and marker["loaded"] == 0, marker
     assert marker["compiled"] == int(total[1]) and marker["processes"] == n_compilers, marker
-    # Every kernel compiled once per lane count (1, 4 and 16), none once per literal argument
+    # Every kernel compiled once per lane count (1 and 16), none once per literal argument
     # (issue 15: loop._finish had 4 signatures, wind._dryden_start and _dryden_step 3) but the
-    # two kept on purpose (warmup.signature_counts): autopilot._slew (4 literals x 3 lane
-    # counts: 12) and _shape (3 x 3: 9).
-    kept = {"engine.core.autopilot._shape": 9, "engine.core.autopilot._slew": 12}
+    # two kept on purpose (warmup.signature_counts): autopilot._slew (8) and _shape (6).
+    kept = {"engine.core.autopilot._shape": 6, "engine.core.autopilot._slew": 8}
     assert marker["specialised"] == kept, marker
-    assert f"shared between them; more than {warmup.LANE_COUNTS} of {kept})" in log, log
+    assert f"shared between them; more than 2 of {kept})" in log, log
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "warm")
     assert "loading compiled kernels" in log and "compiling kernels" not in log, log

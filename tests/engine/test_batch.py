@@ -241,6 +241,29 @@ def test_work_plan_blocks_quads_and_leftovers() -> None:
             assert costs == sorted(costs, reverse=True)  # the costliest first
 
 
+def test_work_plan_without_4_lane_calls() -> None:
+    """With ``use_quad(False)`` (the service's workers, app.worker.warm_up) no plan flies a
+    4-lane call: blocks and single runs as before the 4-lane kernel, every run once."""
+    from engine import use_quad
+    from engine.batch import task_runs, work_plan
+    from engine.core.loop import fly, fly_block
+
+    before = use_quad(False)
+    try:
+        assert before is True  # on by default
+        assert work_plan(100, 2) == [(fly_block, r) for r in range(0, 96, LANES)] + [
+            (fly, r) for r in range(96, 100)]  # fmt: skip
+        assert work_plan(10) == [(fly_block, 0)] and work_plan(3) == [(fly, r) for r in range(3)]
+        for n in (1, 3, 8, 10, 17, 20, 100):
+            for threads in (1, 2):
+                plan = work_plan(n, threads)
+                assert {k for k, _ in plan} <= {fly, fly_block}, (n, threads, plan)
+                covered = [r for k, r0 in plan for r in range(*task_runs(k, r0, n))]
+                assert covered == list(range(n))
+    finally:
+        use_quad(before)
+
+
 @pytest.mark.parametrize("n", [LANES + 3, 10])  # a block, a padded 4-lane call; 4-lane, alone
 def test_each_run_of_blocks_over_threads_is_the_run_alone_whatever_its_turbulence(n: int) -> None:
     """Each task fills its runs' turbulence where it flies them (engine.batch._Tasks): runs
