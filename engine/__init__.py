@@ -20,7 +20,7 @@ Two functions are exported under a name that does not hide their module:
 
 from engine._jit import cache_dir as kernel_cache_dir
 from engine.api import LANES, OFFSET_COLUMNS, nominal_duration_s, simulate
-from engine.batch import BatchResult, simulate_batch
+from engine.batch import BatchResult, simulate_batch, use_quad
 from engine.battery import ShepherdParams, terminal_voltage
 from engine.chemistry import CHEMISTRIES, PACK_FIELDS, PackSpec, pack_params
 from engine.comparison import (
@@ -31,6 +31,7 @@ from engine.comparison import (
     theil_inequality,
     wrap_angle_rad,
 )
+from engine.core.loop import QUAD_LANES
 from engine.core.rotor import forward_flight_corrections
 from engine.errors import EngineError, InvalidParameterError
 from engine.feasibility import Reserve
@@ -98,6 +99,7 @@ __all__ = [
     "PACK_FIELDS",
     "PAPER_TURBULENCE_SEEDS",
     "PRESETS",
+    "QUAD_LANES",
     "RAD_S_PER_RPM",
     "REFERENCE_MISSIONS",
     "RESULT_COLUMNS",
@@ -172,5 +174,6 @@ __all__ = [
     "sweep_values",
     "terminal_voltage",
     "theil_inequality",
+    "use_quad",
     "wrap_angle_rad",
 ]

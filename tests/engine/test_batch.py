@@ -74,6 +74,32 @@ def test_runs_flown_in_vectorised_blocks_equal_the_runs_alone() -> None:
     assert len(set(batch.energy_j.tolist())) == n  # every lane flew its own run
 
 
+def test_runs_flown_in_4_lane_calls_equal_the_runs_alone() -> None:
+    """7 runs on one thread fly as two 4-lane calls (``fly_quad``), the second with a padded
+    lane: each run bit for bit the run flown alone, the padded lane writes nothing (its run's
+    progress slot is that of the 7th run, the slot after it untouched)."""
+    from engine.batch import work_plan
+    from engine.core.loop import QUAD_LANES, fly_quad
+
+    n = 2 * QUAD_LANES - 1
+    assert work_plan(n, 1) == [(fly_quad, 0), (fly_quad, QUAD_LANES)]
+    rng = np.random.default_rng(11)
+    vehicles = [M690A.with_changes(mass_kg=M690A.mass_kg * (1.0 + 0.05 * rng.standard_normal()))
+                for _ in range(n)]  # fmt: skip
+    winds = [WindSpec(speed_m_s=abs(4.0 + rng.standard_normal()), turbulence=i != 2,
+                      from_azimuth_rad=rng.uniform(0.0, 6.0)) for i in range(n)]  # fmt: skip
+    offsets = 0.05 * rng.standard_normal((n, len(OFFSET_COLUMNS)))
+    shared = np.full(n + 2, -7.0)
+    shared[0] = 0.0
+    batch = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST, initial_offsets=offsets,
+                           threads=1, shared=shared)  # fmt: skip
+    assert batch.outcomes == ["completed"] * n
+    _assert_each_run_equals_it_flown_alone(batch, vehicles, winds, offsets)
+    assert len(set(batch.energy_j.tolist())) == n
+    np.testing.assert_array_equal(shared[1 : n + 1], batch.flight_time_s)
+    assert shared[n + 1] == -7.0
+
+
 def test_thread_count_does_not_change_the_numbers() -> None:
     vehicles, winds, offsets = _runs()
     one = simulate_batch(SHORT_TRIANGLE.mission, vehicles, winds, FAST, initial_offsets=offsets,
@@ -183,26 +209,62 @@ def test_shared_offset_places_the_runs_progress() -> None:
                        shared=np.zeros(5), shared_offset=2)  # fmt: skip
 
 
-def test_work_plan_blocks_and_leftovers() -> None:
-    from engine.batch import work_plan
+def test_work_plan_blocks_quads_and_leftovers() -> None:
+    """The plan that ends soonest on the threads (engine.workplan's measured costs: a single
+    run 3.5 lanes of a block, a 4-lane call 6), of those the least work."""
+    from engine.batch import task_runs, work_plan
+    from engine.core.loop import QUAD_LANES, fly, fly_block, fly_quad
+
+    names = {fly: "single", fly_quad: "quad", fly_block: "block"}
+
+    def shape(n: int, threads: int = 1) -> list[tuple[str, int]]:
+        return [(names[k], r0) for k, r0 in work_plan(n, threads)]
+
+    blocks = [("block", r) for r in range(0, 96, LANES)]
+    assert shape(100, 2) == shape(100, 1) == [*blocks, ("quad", 96)]  # was 4 singles: 55 vs 54
+    assert shape(1) == [("single", 0)] and shape(2, 2) == [("single", 0), ("single", 1)]
+    assert shape(3) == shape(4) == [("quad", 0)]  # 6 lanes' time against 10.5 and 14 alone
+    assert shape(8) == shape(8, 2) == [("quad", 0), ("quad", 4)]  # 12 or 6, against 16
+    assert shape(10) == [("block", 0)]  # 16, against 18 for three 4-lane calls
+    assert shape(10, 2) == [("quad", 0), ("quad", 4), ("single", 8), ("single", 9)]  # 9.5
+    assert shape(LANES) == [("block", 0)]
+    assert shape(LANES, 2) == [("quad", r) for r in range(0, LANES, QUAD_LANES)]  # 12 vs 16
+    assert shape(17, 2) == [("block", 0), ("single", 16)]  # 15.5 for quads: within 5 %
+    assert shape(20) == shape(20, 2) == [("block", 0), ("quad", 16)]
+    assert shape(33) == shape(33, 2) == [("block", 0), ("block", 16), ("single", 32)]
+    for n in (1, 3, 5, 7, 13, 15, 16, 17, 21, 37, 64, 100, 250):
+        for threads in (1, 2, 3, 8):  # every run in exactly one call, no call without a run
+            plan = work_plan(n, threads)
+            covered = [r for k, r0 in plan for r in range(*task_runs(k, r0, n))]
+            assert covered == list(range(n)), (n, threads, plan)
+            costs = [{fly: 3.5, fly_quad: 6.0, fly_block: 16.0}[k] for k, _ in plan]
+            assert costs == sorted(costs, reverse=True)  # the costliest first
+
+
+def test_work_plan_without_4_lane_calls() -> None:
+    """With ``use_quad(False)`` (the service's workers, app.worker.warm_up) no plan flies a
+    4-lane call: blocks and single runs as before the 4-lane kernel, every run once."""
+    from engine import use_quad
+    from engine.batch import task_runs, work_plan
     from engine.core.loop import fly, fly_block
 
-    def shape(n: int) -> list[tuple[str, int]]:
-        return [("block" if k is fly_block else "single", r0) for k, r0 in work_plan(n)]
+    before = use_quad(False)
+    try:
+        assert before is True  # on by default
+        assert work_plan(100, 2) == [(fly_block, r) for r in range(0, 96, LANES)] + [
+            (fly, r) for r in range(96, 100)]  # fmt: skip
+        assert work_plan(10) == [(fly_block, 0)] and work_plan(3) == [(fly, r) for r in range(3)]
+        for n in (1, 3, 8, 10, 17, 20, 100):
+            for threads in (1, 2):
+                plan = work_plan(n, threads)
+                assert {k for k, _ in plan} <= {fly, fly_block}, (n, threads, plan)
+                covered = [r for k, r0 in plan for r in range(*task_runs(k, r0, n))]
+                assert covered == list(range(n))
+    finally:
+        use_quad(before)
 
-    assert shape(3) == [("single", 0), ("single", 1), ("single", 2)]
-    assert shape(10) == [("block", 0)]  # padded: 10 runs alone would cost more than 16 lanes
-    assert shape(LANES) == [("block", 0)]
-    assert shape(100) == [("block", r) for r in range(0, 96, LANES)] + [
-        ("single", r) for r in range(96, 100)
-    ]
-    assert shape(LANES + 9) == [("block", 0), ("block", LANES)]
-    # 5 runs alone cost 17.5 lanes (SINGLE_RUN_LANES 3.5): a padded block is cheaper.
-    assert shape(LANES + 5) == [("block", 0), ("block", LANES)]
-    assert all(k in (fly, fly_block) for k, _ in work_plan(37))
 
-
-@pytest.mark.parametrize("n", [LANES + 3, 10])  # a block and 3 runs alone; one padded block
+@pytest.mark.parametrize("n", [LANES + 3, 10])  # a block, a padded 4-lane call; 4-lane, alone
 def test_each_run_of_blocks_over_threads_is_the_run_alone_whatever_its_turbulence(n: int) -> None:
     """Each task fills its runs' turbulence where it flies them (engine.batch._Tasks): runs
     with their own seeds, shared seeds, no turbulence, no wind, and a longer time limit (more
