@@ -111,6 +111,27 @@ def test_corner_acceleration_limits_a_wide_corner() -> None:
     assert fast > slow
 
 
+def test_a_reversal_is_turned_as_the_firmware_blends_it() -> None:
+    """SCurve::advance_target_along_track blends the next leg in at the first moment the turn's
+    mid point is within WPNAV_RADIUS, slower than the legs and below WPNAV_ACCEL_C. At the end
+    of a leg the raised-cosine jerk brings the acceleration to zero, so even a reversal meets
+    them, later the lower WPNAV_ACCEL_C: at 0.1 m/s^2 the blend comes in the last moments
+    (nearly a stop at the waypoint, nearly the two legs' rest-to-rest times); at the default
+    (2 x ACCEL) well before, through the waypoint's radius, seconds sooner."""
+    speed, accel, jerk = 5.0, 2.5, 1.0
+    rest_to_rest = 2.0 * _closed_form_leg_time(60.0, speed, accel, jerk)
+    back = _line([[0, 0, -10], [60, 0, -10], [0, 0, -10]], cruise_speed_m_s=speed)
+    late = plan_arducopter(back, _vehicle(wp_accel_c_m_s2=0.1))
+    turned = plan_arducopter(back, _vehicle())
+    assert rest_to_rest - 0.5 < late.duration_s < rest_to_rest
+    assert turned.duration_s < late.duration_s - 3.0
+
+    def miss(plan):
+        return np.linalg.norm(plan.route[:, :3] - [60.0, 0.0, -10.0], axis=1).min()
+
+    assert miss(late) < 0.2 < miss(turned) < back.waypoint_radius_m
+
+
 def test_default_corner_acceleration_is_twice_wpnav_accel() -> None:
     a = _corner(radius=50.0)
     b = _corner(radius=50.0, wp_accel_c_m_s2=2.0 * M690A.autopilot.max_accel_m_s2)
