@@ -32,7 +32,7 @@ from typing import Any, Protocol
 from app import worker
 from app.settings import ExecutorKind, Settings
 from app.shm import ProgressBlock, sweep_stale
-from app.system import kernels, prestart, warmup
+from app.system import kernels, later, prestart, warmup
 
 __all__ = ["COMPILING", "LOADING", "STARTING", "JobExecutor", "LocalProcessExecutor", "LocalRun",
            "RunHandle", "make_executor"]  # fmt: skip
@@ -171,6 +171,8 @@ class LocalProcessExecutor:
         #: Each worker's report when it was last found warm (:func:`app.worker.warm_report`).
         self.reports: list[dict[str, Any]] = []
         self._wall0 = time.time()  # the last start's (s since the epoch), for the log
+        #: The compile of the later kernel groups after ``/ready`` (:mod:`app.system.later`).
+        self.later = later.Background()
 
     @property
     def capacity(self) -> int:
@@ -313,6 +315,8 @@ class LocalProcessExecutor:
             self.phase = self.phase_detail = None
         _log.info("workers ready in %.1f s (%d worker processes)", time.monotonic() - t0,
                   self.capacity)  # fmt: skip
+        if state is not None and state.writable:  # warm-up on, one cache: compile them once
+            self.later.start(state.folder, wall0)
 
     def submit(self, fn: JobFunction, payload: dict[str, Any], *, runs: int = 1) -> LocalRun:
         """Run ``fn(payload)`` on a worker, with ``payload["shared"]`` naming its block."""
@@ -384,6 +388,7 @@ class LocalProcessExecutor:
     async def shutdown(self) -> None:
         """Stop the workers (and a process still compiling), abandoning queued work."""
         self._ready = False
+        await self.later.stop()
         warming, self._warming = self._warming, None
         if warming is not None:
             await asyncio.to_thread(self._kill, warming)

@@ -29,6 +29,7 @@ import app.predictions.jobs
 import app.sweeps.jobs  # noqa: F401
 from app.jobs.registry import JobKind, error_of, resolve
 from app.lifeline import die_with_parent
+from app.system import later
 from app.system.kernels import worker_report
 from app.system.warmup import warm_all
 from engine import use_quad
@@ -63,10 +64,14 @@ def init_worker(parent_pid: int, warm: bool) -> None:
 def warm_up() -> None:
     """Compile (or load from the numba cache) every kernel a request can reach: one tiny call
     of each group of :mod:`app.system.warmup` (single run with its go / no-go, block of lanes,
-    open loop). Batches here fly no 4-lane calls (``engine.batch.use_quad``): that kernel is
-    not warmed, its compile would push a fresh clone's first start past 30 s."""
+    open loop). Batches here fly no 4-lane calls (``engine.batch.use_quad``) until the 4-lane
+    kernel is in the cache: it is compiled after ``/ready``, in the background
+    (:mod:`app.system.later`; before, it would push a fresh clone's first start past 30 s);
+    where the marker lists it (a warm start) it is loaded now and 4-lane calls turned on, else
+    :func:`run_job` watches for it."""
     use_quad(False)
     warm_all()
+    later.load_now()
     _TIMES["warm"] = time.time()
 
 
@@ -76,7 +81,7 @@ def warm_report() -> dict[str, Any]:
     then its :func:`app.system.kernels.worker_report` with ``times`` (:data:`_TIMES`)."""
     if _TIMES["warm"] is None:
         warm_up()
-    return worker_report() | {"times": dict(_TIMES)}
+    return worker_report() | {"times": dict(_TIMES), "later": later.loaded()}
 
 
 def ping() -> int:
@@ -92,6 +97,7 @@ def run_job(kind: str, payload: dict[str, Any]) -> dict[str, Any]:
     input can take its worker down with an exception the server cannot unpickle.
     """
     fn = resolve(kind)
+    later.poll()  # the later kernel groups compiled meanwhile: load them beside this job
     try:
         return fn(payload)
     except Exception as exc:

@@ -22,12 +22,14 @@ and how many it loaded from the cache (numba's dispatcher statistics).
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import hashlib
 import json
 import logging
 import os
 import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,8 +38,9 @@ import numba
 
 import engine
 
-__all__ = ["DEFAULT_COMPILE_S", "MARKER", "CacheState", "inspect_cache", "log_workers",
-           "marker_path", "record_compile", "worker_report"]  # fmt: skip
+__all__ = ["DEFAULT_COMPILE_S", "MARKER", "CacheState", "inspect_cache", "later_groups",
+           "log_workers", "marker_path", "record_compile", "record_later",
+           "worker_report"]  # fmt: skip
 
 _log = logging.getLogger("app.executor")  # the executor's log: these lines are its start
 
@@ -50,6 +53,10 @@ MARKER = "mission-energy-warm"
 #: log), 28-37 s at load 1-2 (docs/benchmarks.md), 81.7 s at load 2.5-3.5
 #: (``tests/app/test_cold_start.py``); 40 s for a machine about as busy as this one usually is.
 DEFAULT_COMPILE_S = 40.0
+
+#: The lock file of a cache folder, the one ``engine._jit`` takes around numba's index saves:
+#: the marker's read-modify-write (:func:`record_later`) holds it too.
+LOCK_NAME = ".index.lock"
 
 _ENGINE_DIR = Path(engine.__file__).resolve().parent
 _ENGINE_KEY = hashlib.sha256(str(_ENGINE_DIR).encode()).hexdigest()[:12]
@@ -128,6 +135,29 @@ def inspect_cache() -> CacheState:
     return CacheState(folder, writable=True, warm=warm, estimate_s=estimate)
 
 
+@contextlib.contextmanager
+def _locked(folder: Path) -> Iterator[None]:
+    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _write(folder: Path, body: dict[str, Any]) -> None:
+    # Atomically (tmp + rename): a reader finds the old marker or the new one, whole.
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".marker-")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(body, f)
+        os.replace(tmp, marker_path(folder))
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
 def record_compile(state: CacheState, compile_s: float, report: dict[str, Any]) -> None:
     """Write the marker: the cache of ``state.folder`` is warm (atomically: tmp + rename).
 
@@ -136,21 +166,42 @@ def record_compile(state: CacheState, compile_s: float, report: dict[str, Any]) 
     ``full`` (nothing loaded from before: ``compile_s`` measured a whole compile, which
     :func:`inspect_cache` may then give as the next estimate) and ``processes``; with
     ``specialised``, the kernels compiled more than twice (``warmup.specialised``), if given.
+    The marker then lists no later group (``later``: :func:`record_later`): the cache was cold,
+    so what an older marker listed was compiled from other sources.
     """
-    body = {"compile_s": round(compile_s, 1), "compiled": report.get("compiled"),
-            "loaded": report.get("loaded"), "shared": report.get("shared"),
-            "full": report.get("full") is True, "processes": report.get("processes"),
-            "specialised": report.get("specialised"),
-            "identity": _identity()}  # fmt: skip
-    fd, tmp = tempfile.mkstemp(dir=state.folder, prefix=".marker-")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(body, f)
-        os.replace(tmp, marker_path(state.folder))
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    body: dict[str, Any] = {
+        "compile_s": round(compile_s, 1), "compiled": report.get("compiled"),
+        "loaded": report.get("loaded"), "shared": report.get("shared"),
+        "full": report.get("full") is True, "processes": report.get("processes"),
+        "specialised": report.get("specialised"), "later": [], "identity": _identity(),
+    }  # fmt: skip
+    with _locked(state.folder):
+        _write(state.folder, body)
+
+
+def later_groups(folder: Path) -> list[str]:
+    """The groups compiled after ``/ready`` (``app.system.warmup.LATER``) that the cache
+    ``folder`` holds for these sources, as its marker lists them (``later``; none where the
+    marker is missing, is of other sources, or is older than the field: blocking I/O)."""
+    marker = _read(marker_path(folder))
+    if marker is None or marker.get("identity") != _identity():
+        return []
+    later = marker.get("later")
+    return [str(g) for g in later] if isinstance(later, list) else []
+
+
+def record_later(folder: Path, groups: list[str]) -> bool:
+    """Add ``groups`` (compiled after ``/ready`` by this process) to the marker's ``later``,
+    keeping the rest of it: under the folder's lock, atomically. False (nothing written) where
+    the marker is missing or of other sources (the cache is not warm for these)."""
+    with _locked(folder):
+        marker = _read(marker_path(folder))
+        if marker is None or marker.get("identity") != _identity():
+            return False
+        before = marker.get("later")
+        have = [str(g) for g in before] if isinstance(before, list) else []
+        _write(folder, marker | {"later": sorted(set(have) | set(groups))})
+    return True
 
 
 def worker_report(keys: bool = False) -> dict[str, Any]:
@@ -195,9 +246,11 @@ def log_workers(reports: list[dict[str, Any]], state: CacheState | None,
                        (("process", "started"), ("imported", "imported"), ("warm", "warm"))
                        if times.get(key) is not None)  # fmt: skip
         role = " (a compile process)" if r["pid"] in compiled else ""
-        _log.info("worker %d warm: %d kernel signatures loaded from the cache, %d compiled%s%s",
+        later = ("; later groups loaded: " + ", ".join(r["later"]) + " (4-lane calls on)"
+                 if r.get("later") else "")  # fmt: skip
+        _log.info("worker %d warm: %d kernel signatures loaded from the cache, %d compiled%s%s%s",
                   r["pid"], r["loaded"], r["compiled"], role,
-                  f"; {at} after the executor's start" if at else "")  # fmt: skip
+                  f"; {at} after the executor's start" if at else "", later)  # fmt: skip
         if state is None:
             continue
         extra = r["compiled"] - compiled.get(r["pid"], 0)

@@ -39,8 +39,8 @@ import numpy as np
 
 from app.system.kernels import CacheState, record_compile, worker_report
 
-__all__ = ["GROUPS", "compile_groups", "compile_in", "compile_processes", "log_group", "record",
-           "specialised", "summarize", "warm_all", "warm_group"]
+__all__ = ["GROUPS", "LATER", "compile_groups", "compile_in", "compile_processes", "log_group",
+           "record", "specialised", "summarize", "warm_all", "warm_group"]
 
 _log = logging.getLogger("app.executor")  # the executor's start: its log
 
@@ -51,6 +51,29 @@ def _block() -> None:
     mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
     wind = WindSpec(speed_m_s=1.0, turbulence=True)
     simulate_batch(mission, [M690A] * LANES, [wind] * LANES, SimOptions(dt_s=0.01), threads=1)
+
+
+def _quad() -> None:
+    # One 4-lane call (engine.batch.work_plan of QUAD_LANES runs on one thread), whatever
+    # use_quad says in this process: turned on for the call, then back as it was.
+    from engine import (
+        M690A,
+        QUAD_LANES,
+        MissionSpec,
+        SimOptions,
+        WindSpec,
+        simulate_batch,
+        use_quad,
+    )
+
+    mission = MissionSpec(np.array([[0.0, 0.0, -2.0]]), return_to_start=False)
+    wind = WindSpec(speed_m_s=1.0, turbulence=True)
+    before = use_quad(True)
+    try:
+        simulate_batch(mission, [M690A] * QUAD_LANES, [wind] * QUAD_LANES, SimOptions(dt_s=0.01),
+                       threads=1)  # fmt: skip
+    finally:
+        use_quad(before)
 
 
 def _single() -> None:
@@ -75,13 +98,19 @@ def _open_loop() -> None:
 GROUPS: dict[str, Callable[[], None]] = {"block": _block, "single": _single,
                                           "open_loop": _open_loop}  # fmt: skip
 
+#: The groups compiled after ``/ready``, in the background (:mod:`app.system.later`): ``quad``,
+#: ``fly_quad``, the 4-lane kernel (batches of a few runs, a batch's runs left over from its
+#: blocks: ``engine.batch.work_plan``): a whole kernel's compile (~19 s, docs/performance.md
+#: §5d) that would put a fresh clone's first start past 30 s if it came before ``/ready``.
+LATER: dict[str, Callable[[], None]] = {"quad": _quad}
+
 
 def warm_group(name: str) -> dict[str, Any]:
     """Run group ``name``'s call in this process; what it compiled and loaded (signature keys
     ``module.function(signature)``), its pid, and the wall and CPU seconds it took."""
     before = worker_report(keys=True)
     began, t0, c0 = time.time(), time.monotonic(), time.process_time()
-    GROUPS[name]()
+    (GROUPS[name] if name in GROUPS else LATER[name])()
     seconds, cpu_s = time.monotonic() - t0, time.process_time() - c0
     after = worker_report(keys=True)
     compiled = sorted(set(after["compiled_keys"]) - set(before["compiled_keys"]))

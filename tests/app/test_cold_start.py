@@ -26,6 +26,7 @@ import multiprocessing as mp
 import os
 import re
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -49,12 +50,22 @@ _BEGUN = re.compile(r"kernel group (\w+) compiled .*, begun ([-+][\d.]+) s after
                     r"start( \(the worker's first task\))?")  # fmt: skip
 _STARTED = re.compile(r"worker \d+ warm: .*; started ([-+][\d.]+) s, imported ([-+][\d.]+) s, "
                       r"warm ([-+][\d.]+) s after the executor's start")  # fmt: skip
+_LATER = re.compile(r"kernel group quad compiled in the background in [\d.]+ s by process (\d+) "
+                    r"\((\d+) kernel signatures compiled, (\d+) loaded from the cache\)")
+_LOADED = re.compile(r"worker (\d+): kernel groups quad loaded after the background compile in "
+                     r"[\d.]+ s \((\d+) kernel signatures loaded from the cache, (\d+) compiled\)")
+#: A Monte-Carlo of 8 runs: two 4-lane calls where a worker flies them (engine.batch.work_plan).
+_MC8 = {"mission": {"type": "reference", "name": "short-triangle"}, "options": {"dt_s": 0.01},
+        "monte_carlo": {"runs": 8, "seed": 3, "disturbances": {"wind_speed_m_s": {"std": 1.0}}}}
 _COMPILED = re.compile(r"kernels compiled in [\d.]+ s by (\d+) processes \((\d+) kernel signatures "
                        r"compiled, (\d+) loaded from an earlier cache")  # fmt: skip
 
 
-def _serve_until_ready(tmp: Path, cache: Path, name: str) -> tuple[list[dict[str, Any]], str]:
-    """Start a 2-worker server, poll /ready until 200; the 503 bodies seen and the log."""
+def _serve_until_ready(tmp: Path, cache: Path, name: str,
+                       then: Callable[[Server, Path], None] | None = None,
+                       ) -> tuple[list[dict[str, Any]], str]:  # fmt: skip
+    """Start a 2-worker server, poll /ready until 200 (then ``then(server, log)``); the 503
+    bodies seen and the log."""
     log = tmp / f"{name}.log"
     server = Server(tmp / name, env={"NUMBA_CACHE_DIR": str(cache)}, workers=2,
                     log_level="info", log_path=log)  # fmt: skip
@@ -75,9 +86,42 @@ def _serve_until_ready(tmp: Path, cache: Path, name: str) -> tuple[list[dict[str
                 time.sleep(0.2)
             else:
                 raise AssertionError("not ready in 600 s")
+        if then is not None:
+            then(server, log)
     finally:
         server.stop()
     return not_ready, log.read_text()
+
+
+def _monte_carlo(http: httpx.Client) -> None:
+    """A Monte-Carlo of 8 runs through the API, to its end."""
+    r = http.post("/v1/predictions", json=_MC8)
+    assert r.status_code == 202, r.text
+    deadline = time.monotonic() + 300
+    while (job := http.get(f"/v1/jobs/{r.json()['id']}").json())["status"] not in (
+            "succeeded", "failed", "cancelled"):  # fmt: skip
+        assert time.monotonic() < deadline, job
+        time.sleep(0.1)
+    assert job["status"] == "succeeded", job
+
+
+def _after_ready(server: Server, log: Path) -> None:
+    """After a cold start's /ready: /ready stays 200 while the 4-lane kernel compiles in the
+    background (bounded wait for its line); then Monte-Carlos of 8 runs until a worker has
+    noticed and loaded it (its line), and two more (the 4-lane calls of that worker)."""
+    deadline = time.monotonic() + 300
+    with httpx.Client(base_url=server.url, timeout=60.0) as http:
+        while not _LATER.search(log.read_text()):
+            assert server.proc.poll() is None and time.monotonic() < deadline, log.read_text()
+            assert http.get("/ready").status_code == 200
+            time.sleep(0.5)
+        for _ in range(8):
+            _monte_carlo(http)
+            if _LOADED.search(log.read_text()):
+                break
+            time.sleep(1.0)  # the load thread of the worker that noticed
+        for _ in range(2):
+            _monte_carlo(http)
 
 
 def _workers(log: str) -> dict[int, tuple[int, int]]:
@@ -104,7 +148,7 @@ def _requests() -> dict[str, Any]:
     winds = [WindSpec(speed_m_s=3.0, turbulence=i % 2 == 0, seeds=(i, i + 1, i + 2))
              for i in range(20)]  # fmt: skip
     batch = simulate_batch(mission, [M690A] * 20, winds, SimOptions(dt_s=0.002), threads=2)
-    assert len(batch) == 20  # one block of 16 and 4 runs alone (engine.batch.work_plan)
+    assert len(batch) == 20  # one block of 16 and a 4-lane call (engine.batch.work_plan)
     n = 400
     t = np.arange(n) * 0.05
     euler = np.column_stack([0.02 * np.sin(t), 0.03 * np.cos(t), 0.1 * t])
@@ -121,7 +165,7 @@ def test_first_start_compiles_once_and_says_so(
     cache = tmp_path / "numba-cache"  # empty: nothing compiled yet
     n_compilers = warmup.compile_processes(min(len(warmup.GROUPS), 2))  # 2 workers
 
-    not_ready, log = _serve_until_ready(tmp_path, cache, "cold")
+    not_ready, log = _serve_until_ready(tmp_path, cache, "cold", _after_ready)
     assert not_ready, "no 503 seen while the kernels compiled"
     for body in not_ready:
         assert body["status"] == 503 and body["state"] == "warming_up", body
@@ -168,12 +212,24 @@ def test_first_start_compiles_once_and_says_so(
     kept = {"engine.core.autopilot._shape": 6, "engine.core.autopilot._slew": 8}
     assert marker["specialised"] == kept, marker
     assert f"shared between them; more than 2 of {kept})" in log, log
+    # After /ready: the 4-lane kernel compiled once, in a process of its own, in the background;
+    # the workers that noticed loaded it, compiling nothing (nor did they compile it before).
+    background = log.index("compiling kernel groups quad in the background by process")
+    assert log.index("workers ready in") < background, log
+    (later_line,) = _LATER.findall(log)
+    assert int(later_line[0]) not in workers and int(later_line[1]) > 0, log
+    loads = _LOADED.findall(log)
+    assert loads and all(int(p) in workers and int(n) > 0 and c == "0" for p, n, c in loads), log
+    assert "the cache lacks them" not in log and "in the background failed" not in log, log
+    assert json.loads(marker_file.read_text())["later"] == ["quad"]
 
     not_ready, log = _serve_until_ready(tmp_path, cache, "warm")
     assert "loading compiled kernels" in log and "compiling kernels" not in log, log
     assert all(b["phase"] in ("starting_workers", "loading_kernels") for b in not_ready)
     workers = _workers(log)
     assert len(workers) == 2 and all(c == 0 and n > 0 for n, c in workers.values()), log
+    assert log.count("; later groups loaded: quad (4-lane calls on)") == 2, log  # at once
+    assert "in the background" not in log, log  # nothing left to compile
     _prestarted(log)
 
     # A fresh worker on that cache, warmed as the server warms its workers: no request compiles.
@@ -183,4 +239,5 @@ def test_first_start_compiles_once_and_says_so(
         after = pool.submit(_requests).result(timeout=600)
     assert after["cache_dir"].startswith(str(cache)), after
     assert after["compiled"] == 0, after["compiled_keys"]
+    assert any(".fly_quad(" in k for k in after["loaded_keys"]), after  # its 4-lane call
     assert after["loaded"] > 0, after
