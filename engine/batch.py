@@ -108,10 +108,12 @@ def use_quad(enabled: bool) -> bool:
     """Let this process's batches fly 4-lane calls (``fly_quad``), or not; the setting before.
 
     On by default: a script compiles the 4-lane kernel (once, into the numba cache) at the
-    first batch that uses it. The service's workers turn it off (``app.worker.warm_up``): the
-    kernel is not among those they warm, since its compile (~19 s) would push a fresh clone's
+    first batch that uses it. The service's workers turn it off at their warm-up
+    (``app.worker.warm_up``): its compile (~19 s) before ``/ready`` would push a fresh clone's
     first start past 30 s (docs/performance.md §5d); their plans then use 16-lane blocks and
-    single runs only, and compile nothing.
+    single runs only, and compile nothing. The server compiles it after ``/ready``, once, in a
+    process of its own; a worker turns 4-lane calls back on once it has loaded it from the
+    cache (``app.system.later``, docs/performance.md §5e).
     """
     before, _QUAD[0] = _QUAD[0], bool(enabled)
     return before

@@ -1,6 +1,8 @@
 """Warming the numba kernels: every kernel a request can reach, in groups that compile apart.
 
-A request reaches three groups of compiled entry points (``engine.core``):
+A request reaches three groups of compiled entry points (``engine.core``), warmed before
+``/ready`` (:data:`GROUPS`), and a fourth compiled after it, in the background (:data:`LATER`,
+:mod:`app.system.later`):
 
 - ``block``: ``fly_block``, the 16-lane block kernel (batches, Monte-Carlo, sweeps, the point
   of no return);
@@ -9,7 +11,10 @@ A request reaches three groups of compiled entry points (``engine.core``):
   prediction's go / no-go, ``engine.feasibility``: the endurance kernels; they share the
   one-lane callees, so they compile with it);
 - ``open_loop``: ``open_loop_kernel`` (flight-log validation and calibration replay a logged
-  motion) and ``forward_flight_corrections`` (calibration).
+  motion) and ``forward_flight_corrections`` (calibration);
+- ``quad`` (later): ``fly_quad``, the 4-lane kernel (a batch's runs left over from its blocks,
+  batches of a few runs: ``engine.batch.work_plan``); workers fly 4-lane calls only once it is
+  in the cache (``engine.use_quad``).
 
 Each group is one tiny call of the public engine function; numbers (dt, wind, masses) are not
 part of a compiled signature, so a tiny flight at dt = 10 ms compiles what a long one at 1 ms
