@@ -27,6 +27,7 @@ import logging
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
+from pathlib import Path
 from typing import Any, Protocol
 
 from app import worker
@@ -151,7 +152,8 @@ class LocalProcessExecutor:
     log says which (``compiling kernels in N processes (first start; about N s)``, a line per
     group, or ``loading compiled kernels``), a line per worker (what it loaded and compiled,
     when it started, had its imports and was warm), then ``workers ready in X s``;
-    :attr:`phase` tells ``/ready`` meanwhile.
+    :attr:`phase` tells ``/ready`` meanwhile. Once ready, the 4-lane kernel is compiled in the
+    background, once per cache (:attr:`later`, :mod:`app.system.later`).
     """
 
     kind = "process"
@@ -173,6 +175,7 @@ class LocalProcessExecutor:
         self._wall0 = time.time()  # the last start's (s since the epoch), for the log
         #: The compile of the later kernel groups after ``/ready`` (:mod:`app.system.later`).
         self.later = later.Background()
+        self._folder: Path | None = None  # the cache the later groups go in (start: writable)
 
     @property
     def capacity(self) -> int:
@@ -316,6 +319,7 @@ class LocalProcessExecutor:
         _log.info("workers ready in %.1f s (%d worker processes)", time.monotonic() - t0,
                   self.capacity)  # fmt: skip
         if state is not None and state.writable:  # warm-up on, one cache: compile them once
+            self._folder = state.folder
             self.later.start(state.folder, wall0)
 
     def submit(self, fn: JobFunction, payload: dict[str, Any], *, runs: int = 1) -> LocalRun:
@@ -373,7 +377,9 @@ class LocalProcessExecutor:
                 raise
             self._ready = True
             self.phase = self.phase_detail = self.problem = None
-            return True
+        if self._folder is not None:  # still compiling, or to retry one that failed
+            self.later.start(self._folder, self._wall0)
+        return True
 
     @staticmethod
     def _kill(pool: ProcessPoolExecutor) -> None:
