@@ -174,7 +174,7 @@ class LocalProcessExecutor:
         self.reports: list[dict[str, Any]] = []
         self._wall0 = time.time()  # the last start's (s since the epoch), for the log
         #: The compile of the later kernel groups after ``/ready`` (:mod:`app.system.later`).
-        self.later = later.Background()
+        self.later = later.Background(lambda: prestart.make_pool(1, warm=False))
         self._folder: Path | None = None  # the cache the later groups go in (start: writable)
 
     @property

@@ -35,11 +35,12 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from app.system import kernels, prestart, warmup
+from app.system import kernels, warmup
 from engine import kernel_cache_dir, use_quad
 
 __all__ = ["Background", "compile_later", "load_now", "loaded", "poll"]
@@ -151,9 +152,13 @@ def compile_later() -> dict[str, Any]:
 
 
 class Background:
-    """The server's background compile of the later groups (at most one process at a time)."""
+    """The server's background compile of the later groups (at most one process at a time).
 
-    def __init__(self) -> None:
+    ``new_pool``: a pool of one spawned process that dies with the server (the executor's:
+    ``app.system.prestart.make_pool(1, warm=False)``)."""
+
+    def __init__(self, new_pool: Callable[[], ProcessPoolExecutor]) -> None:
+        self._new_pool = new_pool
         self._pool: ProcessPoolExecutor | None = None
         self._task: asyncio.Task[None] | None = None
         #: None (not started), ``compiling``, ``ready`` or ``failed``.
@@ -171,7 +176,7 @@ class Background:
             self.status = "ready"
             return
         self.status = "compiling"
-        pool = self._pool = prestart.make_pool(1, warm=False)
+        pool = self._pool = self._new_pool()
         try:
             future = pool.submit(compile_later)  # starts the process
             pids = [p.pid for p in (getattr(pool, "_processes", None) or {}).values()]

@@ -3,8 +3,8 @@ start's background compile costs and what it gives.
 
 A real ``mission-energy serve`` (2 workers, ``--log-level info``, its log in a file) on an empty
 ``NUMBA_CACHE_DIR``: the seconds to ``/ready`` 200; then a Monte-Carlo of 8 runs through the API
-(``POST /v1/predictions``, polled to its end every 20 ms), again and again while the kernel
-compiles in the background (``during``); the time from ``workers ready`` to the background
+(``POST /v1/predictions``, polled to its end every 20 ms), one every ``--gap`` s while the
+kernel compiles in the background (``during``); the time from ``workers ready`` to the background
 compile's end (the server's log: both counted from the executor's start); then, once the
 workers have loaded it (their log lines, a few Monte-Carlos later), ``--repeats`` more
 (``after``: its 4-lane calls). The same run on a server without the background compile (an
@@ -13,7 +13,8 @@ server then is OLD's) has no ``during`` and its ``after`` flies no 4-lane calls:
 Wall times of the Monte-Carlo (each also with the server's CPU seconds over it: the server
 and its workers, from ``/proc``) and the load average, as JSON.
 
-Run: ``python tests/benchmarks/bench_later.py [--dt 0.002] [--repeats 5] [--workers 2]``.
+Run: ``python tests/benchmarks/bench_later.py [--dt 0.001] [--repeats 5] [--workers 2]
+[--gap 1.0]``.
 """
 
 from __future__ import annotations
@@ -76,7 +77,7 @@ def _monte_carlo(http: httpx.Client, body: dict[str, Any], pid: int) -> tuple[fl
     return time.perf_counter() - t0, _tree_cpu_s(pid) - c0
 
 
-def measure(dt_s: float, repeats: int, workers: int) -> dict[str, Any]:
+def measure(dt_s: float, repeats: int, workers: int, gap_s: float) -> dict[str, Any]:
     body = {"mission": {"type": "reference", "name": "short-triangle"}, "options": {"dt_s": dt_s},
             "monte_carlo": {"runs": 8, "seed": 3,
                             "disturbances": {"wind_speed_m_s": {"std": 1.0}}}}  # fmt: skip
@@ -109,6 +110,7 @@ def measure(dt_s: float, repeats: int, workers: int) -> dict[str, Any]:
                 if _BACKGROUND.search(log.read_text()):
                     while not _DONE.search(log.read_text()):
                         during.append(_monte_carlo(http, body, proc.pid))
+                        time.sleep(gap_s)  # a request now and then, not a saturating stream
                         assert time.perf_counter() - t0 < 900, log.read_text()
                     done = _DONE.search(log.read_text())
                     assert done is not None
@@ -134,7 +136,8 @@ def measure(dt_s: float, repeats: int, workers: int) -> dict[str, Any]:
     for name, values in (("during", during), ("after", after)):
         out[f"{name}_n"] = len(values)
         if values:
-            out[f"{name}_wall_s"] = [round(w, 3) for w, _ in values]
+            if len(values) <= 20:
+                out[f"{name}_wall_s"] = [round(w, 3) for w, _ in values]
             out[f"{name}_median_wall_s"] = round(median(w for w, _ in values), 3)
             out[f"{name}_median_cpu_s"] = round(median(c for _, c in values), 3)
     out["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
@@ -143,11 +146,13 @@ def measure(dt_s: float, repeats: int, workers: int) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--dt", type=float, default=0.002)
+    parser.add_argument("--dt", type=float, default=0.001)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--gap", type=float, default=1.0,
+                        help="seconds between the Monte-Carlos during the compile")  # fmt: skip
     a = parser.parse_args()
-    print(json.dumps(measure(a.dt, a.repeats, a.workers)))
+    print(json.dumps(measure(a.dt, a.repeats, a.workers, a.gap)))
 
 
 if __name__ == "__main__":
