@@ -17,6 +17,13 @@ nothing. A second start on the same cache loads and compiles nothing, and a fres
 that cache then serves requests reaching every kernel (a prediction with its go / no-go and
 point of no return, a batch of 20 runs at another step, an open-loop replay) without compiling
 anything (for the compile processes reused as workers: ``tests/app/test_executor_start.py``).
+
+After the first start's ``/ready`` (issue 15, ``app.system.later``): ``/ready`` stays 200 while
+the 4-lane kernel compiles in a process of its own (neither a worker nor a compile process),
+once; Monte-Carlos of 8 runs through the API then reach workers that load it (their log lines:
+0 compiled) and fly 4-lane calls; the marker lists it. The warm start's workers load it at
+their warm-up (and nothing is compiled in the background), and the fresh worker's batch of 20
+runs flies its 4 left-over runs in a 4-lane call, loaded, not compiled.
 """
 
 from __future__ import annotations

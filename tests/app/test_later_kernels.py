@@ -148,3 +148,43 @@ def test_a_marker_of_other_sources_lists_no_later_group(tmp_path: Path) -> None:
     kernels.marker_path(tmp_path).write_text(json.dumps(body))
     assert kernels.later_groups(tmp_path) == []  # other sources: not these kernels
     assert not kernels.record_later(tmp_path, ["quad"])
+
+
+def test_a_failed_background_compile_is_a_warning_and_lists_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The compile process dies (killed here, as an out-of-memory kill would): the server logs
+    a warning, the marker lists nothing, nothing is left running."""
+    import asyncio
+    import logging
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))  # the child's, if it lives
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    kernels.record_compile(kernels.CacheState(folder, True, False, 1.0), 1.0, {})
+    pools: list[ProcessPoolExecutor] = []
+
+    def new_pool() -> ProcessPoolExecutor:
+        pools.append(ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")))
+        return pools[-1]
+
+    async def scenario() -> None:
+        background = later.Background(new_pool)
+        background.start(folder, time.time())
+        while not pools or not pools[0]._processes:
+            await asyncio.sleep(0.01)
+        (proc,) = pools[0]._processes.values()
+        assert background.status == "compiling"
+        proc.kill()
+        deadline = time.monotonic() + 60
+        while background.status == "compiling":
+            assert time.monotonic() < deadline
+            await asyncio.sleep(0.05)
+        assert background.status == "failed"
+        await background.stop()
+        assert not proc.is_alive()
+
+    with caplog.at_level(logging.INFO, logger="app.executor"):
+        asyncio.run(scenario())
+    assert "in the background failed" in caplog.text and "no 4-lane calls" in caplog.text
+    assert kernels.later_groups(folder) == []
