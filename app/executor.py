@@ -27,12 +27,13 @@ import logging
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
+from pathlib import Path
 from typing import Any, Protocol
 
 from app import worker
 from app.settings import ExecutorKind, Settings
 from app.shm import ProgressBlock, sweep_stale
-from app.system import kernels, prestart, warmup
+from app.system import kernels, later, prestart, warmup
 
 __all__ = ["COMPILING", "LOADING", "STARTING", "JobExecutor", "LocalProcessExecutor", "LocalRun",
            "RunHandle", "make_executor"]  # fmt: skip
@@ -151,7 +152,8 @@ class LocalProcessExecutor:
     log says which (``compiling kernels in N processes (first start; about N s)``, a line per
     group, or ``loading compiled kernels``), a line per worker (what it loaded and compiled,
     when it started, had its imports and was warm), then ``workers ready in X s``;
-    :attr:`phase` tells ``/ready`` meanwhile.
+    :attr:`phase` tells ``/ready`` meanwhile. Once ready, the 4-lane kernel is compiled in the
+    background, once per cache (:attr:`later`, :mod:`app.system.later`).
     """
 
     kind = "process"
@@ -171,6 +173,9 @@ class LocalProcessExecutor:
         #: Each worker's report when it was last found warm (:func:`app.worker.warm_report`).
         self.reports: list[dict[str, Any]] = []
         self._wall0 = time.time()  # the last start's (s since the epoch), for the log
+        #: The compile of the later kernel groups after ``/ready`` (:mod:`app.system.later`).
+        self.later = later.Background(lambda: prestart.make_pool(1, warm=False))
+        self._folder: Path | None = None  # the cache the later groups go in (start: writable)
 
     @property
     def capacity(self) -> int:
@@ -313,6 +318,9 @@ class LocalProcessExecutor:
             self.phase = self.phase_detail = None
         _log.info("workers ready in %.1f s (%d worker processes)", time.monotonic() - t0,
                   self.capacity)  # fmt: skip
+        if state is not None and state.writable:  # warm-up on, one cache: compile them once
+            self._folder = state.folder
+            self.later.start(state.folder, wall0)
 
     def submit(self, fn: JobFunction, payload: dict[str, Any], *, runs: int = 1) -> LocalRun:
         """Run ``fn(payload)`` on a worker, with ``payload["shared"]`` naming its block."""
@@ -369,7 +377,9 @@ class LocalProcessExecutor:
                 raise
             self._ready = True
             self.phase = self.phase_detail = self.problem = None
-            return True
+        if self._folder is not None:  # still compiling, or to retry one that failed
+            self.later.start(self._folder, self._wall0)
+        return True
 
     @staticmethod
     def _kill(pool: ProcessPoolExecutor) -> None:
@@ -384,6 +394,7 @@ class LocalProcessExecutor:
     async def shutdown(self) -> None:
         """Stop the workers (and a process still compiling), abandoning queued work."""
         self._ready = False
+        await self.later.stop()
         warming, self._warming = self._warming, None
         if warming is not None:
             await asyncio.to_thread(self._kill, warming)
