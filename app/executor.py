@@ -34,6 +34,7 @@ from app import worker
 from app.settings import ExecutorKind, Settings
 from app.shm import ProgressBlock, sweep_stale
 from app.system import kernels, later, prestart, warmup
+from app.system.pools import kill_pool
 
 __all__ = ["COMPILING", "LOADING", "STARTING", "JobExecutor", "LocalProcessExecutor", "LocalRun",
            "RunHandle", "make_executor"]  # fmt: skip
@@ -249,7 +250,7 @@ class LocalProcessExecutor:
         try:
             await warmup.compile_in(pool, n, done, [asyncio.wrap_future(f) for f in started[:n]])
         except BaseException:
-            await asyncio.to_thread(self._kill, pool)
+            await asyncio.to_thread(kill_pool, pool)
             raise
         finally:
             self._warming = None
@@ -364,7 +365,7 @@ class LocalProcessExecutor:
             self.phase, self.phase_detail = STARTING, "restarting worker processes"
             old, self._pool = self._pool, None
             if old is not None:
-                await asyncio.to_thread(self._kill, old)
+                await asyncio.to_thread(kill_pool, old)
             self._release_blocks()
             _log.warning("worker pool restarting (generation %d)", self.generation + 1)
             pool = self._new_pool()
@@ -381,26 +382,16 @@ class LocalProcessExecutor:
             self.later.start(self._folder, self._wall0)
         return True
 
-    @staticmethod
-    def _kill(pool: ProcessPoolExecutor) -> None:
-        procs = list((getattr(pool, "_processes", None) or {}).values())
-        for proc in procs:
-            if proc.is_alive():
-                proc.kill()
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            proc.join(timeout=5)
-
     async def shutdown(self) -> None:
         """Stop the workers (and a process still compiling), abandoning queued work."""
         self._ready = False
         await self.later.stop()
         warming, self._warming = self._warming, None
         if warming is not None:
-            await asyncio.to_thread(self._kill, warming)
+            await asyncio.to_thread(kill_pool, warming)
         pool, self._pool = self._pool, None
         if pool is not None:
-            await asyncio.to_thread(self._kill, pool)
+            await asyncio.to_thread(kill_pool, pool)
         self._release_blocks()
 
     def worker_pids(self) -> list[int]:

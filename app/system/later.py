@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from app.system import kernels, warmup
+from app.system.pools import kill_pool
 from engine import kernel_cache_dir, use_quad
 
 __all__ = ["Background", "compile_later", "load_now", "loaded", "poll"]
@@ -193,7 +194,7 @@ class Background:
             return
         finally:
             self._pool = None
-            await asyncio.to_thread(_kill, pool)
+            await asyncio.to_thread(kill_pool, pool)
         for r in report["reports"]:
             _log.info("kernel group %s compiled in the background in %.1f s by process %d (%d "
                       "kernel signatures compiled, %d loaded from the cache), done %+.1f s "
@@ -217,16 +218,7 @@ class Background:
                 await task
         pool, self._pool = self._pool, None
         if pool is not None:
-            await asyncio.to_thread(_kill, pool)
+            await asyncio.to_thread(kill_pool, pool)
         if self.status == "compiling":
             self.status = None
 
-
-def _kill(pool: ProcessPoolExecutor) -> None:
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    for proc in procs:
-        if proc.is_alive():
-            proc.kill()
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:
-        proc.join(timeout=5)
