@@ -14,12 +14,13 @@ import math
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from engine.core import layout as L
+from engine.core.gauss import standard_normal_fill
 from engine.core.wind import dryden_filters, dryden_ned, dryden_scales
 from engine.mission import MissionSpec
 from engine.wind import PAPER_TURBULENCE_SEEDS, WindSpec
@@ -31,6 +32,7 @@ __all__ = [
     "Streams",
     "TurbulencePlan",
     "draw_noise",
+    "draw_seeded",
     "draw_streams",
     "fill_turbulence",
     "steps_within",
@@ -131,11 +133,32 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
     return ned
 
 
+#: ``RandomState.get_state(legacy=True)``: ``("MT19937", key, pos, has_gauss, cached_gaussian)``.
+LegacyState = tuple[str, NDArray[np.uint32], int, int, float]
+
+
+def draw_seeded(seed: int, out: NDArray[np.float64]) -> None:
+    """Fill ``out`` (C-contiguous float64) with ``RandomState(seed).standard_normal(out.shape)``,
+    bit for bit, by the compiled kernel :func:`engine.core.gauss.standard_normal_fill` (~3.5x
+    faster than numpy's own draw; releases the GIL). numpy seeds the generator (and checks the
+    seed); the kernel draws from its fresh state (position 624, no Gaussian kept)."""
+    if out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise ValueError("the noise is drawn into a C-contiguous float64 array")
+    state = cast(LegacyState, np.random.RandomState(seed).get_state(legacy=True))
+    _, key, pos, has_gauss, _ = state
+    if has_gauss or pos % 4:  # not for a fresh generator: the kernel starts on a pair
+        raise ValueError(f"the kernel draws from a fresh generator state, not pos {pos}")
+    standard_normal_fill(key, np.int64(pos), out.reshape(-1))
+
+
 def draw_streams(seeds: tuple[int, int, int], n: int) -> Streams:
     """White noise of the three turbulence streams, each (n + 1, 2): one ``RandomState(seed)``
-    per stream, filled in order, so that a longer draw starts with the numbers of a shorter
-    one (tested). Three arrays as drawn: stacking them into one is a copy of them all."""
-    u, v, w = (np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in seeds)
+    per stream, filled in order (:func:`draw_seeded`), so that a longer draw starts with the
+    numbers of a shorter one (tested). Three arrays as drawn: stacking them into one is a copy
+    of them all."""
+    u, v, w = (np.empty((n + 1, 2)) for _ in seeds)
+    for seed, out in zip(seeds, (u, v, w), strict=True):
+        draw_seeded(seed, out)
     return u, v, w
 
 
@@ -223,7 +246,7 @@ class NoiseBank:
             return False
         try:
             if not drawn[i]:  # as draw_noise: RandomState(seed) filled in order
-                noise[i] = np.random.RandomState(key[i]).standard_normal((noise.shape[1], 2))
+                draw_seeded(key[i], noise[i])
                 drawn[i] = True
         finally:
             lock.release()
