@@ -11,16 +11,17 @@ other threads' kernels. :func:`turbulence_ned` does both for one run.
 from __future__ import annotations
 
 import math
+import operator
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import NamedTuple, cast
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from engine.core import layout as L
-from engine.core.gauss import standard_normal_fill
+from engine.core.gauss import MT_N, mt19937_seed, standard_normal_fill
 from engine.core.wind import dryden_filters, dryden_ned, dryden_scales
 from engine.mission import MissionSpec
 from engine.wind import PAPER_TURBULENCE_SEEDS, WindSpec
@@ -133,22 +134,25 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
     return ned
 
 
-#: ``RandomState.get_state(legacy=True)``: ``("MT19937", key, pos, has_gauss, cached_gaussian)``.
-LegacyState = tuple[str, NDArray[np.uint32], int, int, float]
+#: The seeds ``RandomState(seed)`` takes as an integer (numpy's ``_legacy_seeding``).
+SEED_MAX = 2**32 - 1
 
 
 def draw_seeded(seed: int, out: NDArray[np.float64]) -> None:
     """Fill ``out`` (C-contiguous float64) with ``RandomState(seed).standard_normal(out.shape)``,
-    bit for bit, by the compiled kernel :func:`engine.core.gauss.standard_normal_fill` (~3.5x
-    faster than numpy's own draw; releases the GIL). numpy seeds the generator (and checks the
-    seed); the kernel draws from its fresh state (position 624, no Gaussian kept)."""
+    bit for bit, by the compiled kernels of :mod:`engine.core.gauss`: the generator seeded as
+    numpy seeds it for an integer (``mt19937_seed``, tested equal to ``get_state()``; 2 µs
+    against ~170 µs for ``RandomState(seed).get_state()``), then drawn from
+    (``standard_normal_fill``, ~6 ns a normal against numpy's 20-25; releases the GIL).
+    """
     if out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError("the noise is drawn into a C-contiguous float64 array")
-    state = cast(LegacyState, np.random.RandomState(seed).get_state(legacy=True))
-    _, key, pos, has_gauss, _ = state
-    if has_gauss or pos % 4:  # not for a fresh generator: the kernel starts on a pair
-        raise ValueError(f"the kernel draws from a fresh generator state, not pos {pos}")
-    standard_normal_fill(key, np.int64(pos), out.reshape(-1))
+    index = operator.index(seed)
+    if not 0 <= index <= SEED_MAX:  # numpy's check and message
+        raise ValueError("Seed must be between 0 and 2**32 - 1")
+    key = np.empty(MT_N, np.uint32)
+    mt19937_seed(np.int64(index), key)
+    standard_normal_fill(key, np.int64(MT_N), out.reshape(-1))
 
 
 def draw_streams(seeds: tuple[int, int, int], n: int) -> Streams:

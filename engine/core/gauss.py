@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 
 from engine._jit import njit
 
-__all__ = ["MT_N", "standard_normal_fill"]
+__all__ = ["MT_N", "mt19937_seed", "standard_normal_fill"]
 
 #: Words of MT19937's state (numpy's ``RK_STATE_LEN``).
 MT_N = 624
@@ -64,6 +64,17 @@ _UPPER = 0x80000000
 _LOWER = 0x7FFFFFFF
 #: Candidate pairs per block: each takes four words (two doubles of two words).
 _PAIRS_PER_BLOCK = MT_N // 4
+
+
+@njit
+def mt19937_seed(seed: np.int64 | int, key: NDArray[np.uint32]) -> None:
+    """``mt19937_seed`` (``numpy/random/src/mt19937/mt19937.c``, Knuth's multiplier, as
+    ``RandomState(seed)`` seeds for an integer ``seed`` in [0, 2**32 - 1]): the 624 words of
+    the fresh state, into ``key``; its position is 624 (the twist comes first)."""
+    y = np.int64(seed) & 0xFFFFFFFF
+    for i in range(MT_N):
+        key[i] = y
+        y = (1812433253 * (y ^ (y >> 30)) + i + 1) & 0xFFFFFFFF
 
 
 @njit

@@ -7,15 +7,11 @@ from typing import cast
 import numpy as np
 import pytest
 
-from engine.core.gauss import MT_N, standard_normal_fill
-from engine.turbulence import (
-    LegacyState,
-    NoiseBank,
-    NoiseNeed,
-    draw_noise,
-    draw_seeded,
-    draw_streams,
-)
+from engine.core.gauss import MT_N, mt19937_seed, standard_normal_fill
+from engine.turbulence import NoiseBank, NoiseNeed, draw_noise, draw_seeded, draw_streams
+
+#: ``RandomState.get_state(legacy=True)``: ``("MT19937", key, pos, has_gauss, cached_gaussian)``.
+LegacyState = tuple[str, np.ndarray, int, int, float]
 
 SEEDS = (0, 1, 5489, 2**32 - 1, 3, 14, 159, 2_718_281_828, 1_234_567, 4_000_000_007)
 # Around the 624-word blocks (156 candidate pairs each) and the kept second value of odd sizes;
@@ -51,6 +47,15 @@ def test_random_seeds_and_sizes() -> None:
     for seed, n in zip(rng.integers(0, 2**32, 20), rng.integers(0, 5000, 20), strict=True):
         want = np.random.RandomState(int(seed)).standard_normal(int(n))
         assert np.array_equal(_bits(_kernel(int(seed), int(n))), _bits(want)), (seed, n)
+
+
+def test_seeding_is_numpys() -> None:
+    rng = np.random.default_rng(7)
+    for seed in (*SEEDS, *(int(s) for s in rng.integers(0, 2**32, 50))):
+        key = np.zeros(MT_N, np.uint32)
+        mt19937_seed(np.int64(seed), key)
+        _, want, pos, has_gauss, _ = _state(np.random.RandomState(seed))
+        assert np.array_equal(key, want) and (pos, has_gauss) == (MT_N, 0), seed
 
 
 def test_the_kernel_leaves_the_key_alone() -> None:
@@ -93,15 +98,27 @@ def test_draw_seeded_refuses_what_it_cannot_fill() -> None:
         draw_seeded(1, np.empty((10, 2))[:, 0])
     with pytest.raises(ValueError, match="C-contiguous float64"):
         draw_seeded(1, np.empty(10, np.float32))
-    with pytest.raises(ValueError):  # numpy's own check of the seed
-        draw_seeded(-1, np.empty(10))
+    for seed in (-1, 2**32):  # numpy's check of the seed, and its message
+        with pytest.raises(ValueError, match=r"Seed must be between 0 and 2\*\*32 - 1"):
+            np.random.RandomState(seed)
+        with pytest.raises(ValueError, match=r"Seed must be between 0 and 2\*\*32 - 1"):
+            draw_seeded(seed, np.empty(10))
+    with pytest.raises(TypeError):
+        draw_seeded(1.5, np.empty(10))  # type: ignore[arg-type]
+
+
+def test_numpy_integer_seeds() -> None:
+    out = np.empty(11)
+    draw_seeded(np.uint32(2**32 - 1), out)  # type: ignore[arg-type]
+    assert np.array_equal(_bits(out), _bits(np.random.RandomState(2**32 - 1).standard_normal(11)))
 
 
 def test_one_signature() -> None:
-    """Every caller passes the same types (int64 position, 1-D C arrays): one compiled
+    """Every caller passes the same types (int64 seed and position, 1-D C arrays): one compiled
     signature, the one the service's warm-up compiles."""
     draw_streams((1, 2, 3), 10)
     bank_need = NoiseNeed((4, 5, 6), 10)
     NoiseBank([bank_need]).take(bank_need)  # type: ignore[arg-type]
     _kernel(1, 5)
     assert len(standard_normal_fill.signatures) == 1  # type: ignore[attr-defined]
+    assert len(mt19937_seed.signatures) == 1  # type: ignore[attr-defined]
