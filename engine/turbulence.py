@@ -142,8 +142,9 @@ def draw_seeded(seed: int, out: NDArray[np.float64]) -> None:
     """Fill ``out`` (C-contiguous float64) with ``RandomState(seed).standard_normal(out.shape)``,
     bit for bit, by the compiled kernels of :mod:`engine.core.gauss`: the generator seeded as
     numpy seeds it for an integer (``mt19937_seed``, tested equal to ``get_state()``; 2 µs
-    against ~170 µs for ``RandomState(seed).get_state()``), then drawn from
-    (``standard_normal_fill``, ~6 ns a normal against numpy's 20-25; releases the GIL).
+    against ~160 µs for ``RandomState(seed).get_state()``), then drawn from
+    (``standard_normal_fill``, 5.3 ns a normal against numpy's 22; releases the GIL;
+    docs/performance.md §5f).
     """
     if out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError("the noise is drawn into a C-contiguous float64 array")

@@ -40,9 +40,9 @@ Speed: each block of 624 words is twisted and tempered in loops without branches
 to a constant (vectorised: 8 words to an AVX2 register), its 312 doubles and 156 candidate pairs
 ``(x1, x2, r2)`` formed; the accepted ones (about pi/4) are packed with a branch-free index, and
 only then are their logarithms taken (no mispredicted rejection between two ``log`` calls) and
-their square roots, quotients and products computed four at a time. About 6-7 ns a normal
-against numpy's 22-25 (docs/performance.md §5f); the ``log`` calls are ~1 ms of the ~2.6 ms of
-the long survey's 427 000 normals.
+their square roots, quotients and products computed four at a time. 5.3 ns a normal against
+numpy's 22 (docs/performance.md §5f); the ``log`` calls are ~1 ms of the ~2.3 ms of the long
+survey's 427 000 normals.
 """
 
 from __future__ import annotations
