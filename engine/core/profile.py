@@ -83,3 +83,49 @@ def repeat_phase(phase: int, n: int, s: np.ndarray, vp: np.ndarray, cmd: np.ndar
             _monitor(s, k1, vp, mon, t, dt_s, W)
             total += mon[it % (NMON * W)]
     return total
+
+
+#: Modes of :func:`rk4_chain`: each step from the last (as the kernel), steps apart but the
+#: stages chained, every evaluation from the same state.
+CHAIN_STEPS, CHAIN_STAGES, CHAIN_NONE = 0, 1, 2
+
+
+@njit
+def rk4_chain(s0: np.ndarray, vp: np.ndarray, cmd: np.ndarray, n: int, dt_s: float,
+              mode: int) -> float:  # fmt: skip
+    """``n`` RK4 steps of one lane (W = 1) with the commands held: four :func:`derivatives`
+    and the stage sums per step, no autopilot, guidance or checks; returns a checksum.
+
+    ``mode`` :data:`CHAIN_STEPS`: each step starts from the last one's state, as in the
+    kernel. :data:`CHAIN_STAGES`: every step starts from ``s0`` (the steps are independent,
+    the four stages of a step still depend on each other). :data:`CHAIN_NONE`: all four
+    evaluations read ``s0``: no evaluation waits for another. Equal times mean the scalar
+    derivative function is bound by its instructions' throughput, not by the latency of its
+    dependency chain (docs/performance.md 2g).
+    """
+    W = 1
+    s = s0.copy()
+    tmp = np.empty_like(s)
+    n_ko = L.NX + L.NA
+    k1, k2, k3, k4 = np.empty(n_ko), np.empty(n_ko), np.empty(n_ko), np.empty(n_ko)
+    trig = np.empty(NTRIG)
+    half, sixth = 0.5 * dt_s, dt_s / 6.0
+    for _ in range(n):
+        derivatives(s, vp, cmd, k1, trig, W)
+        for i in range(L.NX):
+            tmp[i] = s[i] + half * k1[i]
+        derivatives(tmp if mode != CHAIN_NONE else s, vp, cmd, k2, trig, W)
+        for i in range(L.NX):
+            tmp[i] = s[i] + half * k2[i]
+        derivatives(tmp if mode != CHAIN_NONE else s, vp, cmd, k3, trig, W)
+        for i in range(L.NX):
+            tmp[i] = s[i] + dt_s * k3[i]
+        derivatives(tmp if mode != CHAIN_NONE else s, vp, cmd, k4, trig, W)
+        if mode == CHAIN_STEPS:
+            for i in range(L.NX):
+                s[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        else:
+            for i in range(L.NX):
+                tmp[i] = s[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    total: float = s[0] + tmp[0]
+    return total
