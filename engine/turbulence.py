@@ -11,6 +11,7 @@ other threads' kernels. :func:`turbulence_ned` does both for one run.
 from __future__ import annotations
 
 import math
+import operator
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from engine.core import layout as L
+from engine.core.gauss import MT_N, mt19937_seed, standard_normal_fill
 from engine.core.wind import dryden_filters, dryden_ned, dryden_scales
 from engine.mission import MissionSpec
 from engine.wind import PAPER_TURBULENCE_SEEDS, WindSpec
@@ -31,6 +33,7 @@ __all__ = [
     "Streams",
     "TurbulencePlan",
     "draw_noise",
+    "draw_seeded",
     "draw_streams",
     "fill_turbulence",
     "steps_within",
@@ -131,11 +134,36 @@ def turbulence_ned(wind: WindSpec, mission: MissionSpec, route: NDArray[np.float
     return ned
 
 
+#: The seeds ``RandomState(seed)`` takes as an integer (numpy's ``_legacy_seeding``).
+SEED_MAX = 2**32 - 1
+
+
+def draw_seeded(seed: int, out: NDArray[np.float64]) -> None:
+    """Fill ``out`` (C-contiguous float64) with ``RandomState(seed).standard_normal(out.shape)``,
+    bit for bit, by the compiled kernels of :mod:`engine.core.gauss`: the generator seeded as
+    numpy seeds it for an integer (``mt19937_seed``, tested equal to ``get_state()``; 2 µs
+    against ~160 µs for ``RandomState(seed).get_state()``), then drawn from
+    (``standard_normal_fill``, 5.3 ns a normal against numpy's 22; releases the GIL;
+    docs/performance.md §5f).
+    """
+    if out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise ValueError("the noise is drawn into a C-contiguous float64 array")
+    index = operator.index(seed)
+    if not 0 <= index <= SEED_MAX:  # numpy's check and message
+        raise ValueError("Seed must be between 0 and 2**32 - 1")
+    key = np.empty(MT_N, np.uint32)
+    mt19937_seed(np.int64(index), key)
+    standard_normal_fill(key, np.int64(MT_N), out.reshape(-1))
+
+
 def draw_streams(seeds: tuple[int, int, int], n: int) -> Streams:
     """White noise of the three turbulence streams, each (n + 1, 2): one ``RandomState(seed)``
-    per stream, filled in order, so that a longer draw starts with the numbers of a shorter
-    one (tested). Three arrays as drawn: stacking them into one is a copy of them all."""
-    u, v, w = (np.random.RandomState(seed).standard_normal((n + 1, 2)) for seed in seeds)
+    per stream, filled in order (:func:`draw_seeded`), so that a longer draw starts with the
+    numbers of a shorter one (tested). Three arrays as drawn: stacking them into one is a copy
+    of them all."""
+    u, v, w = (np.empty((n + 1, 2)) for _ in seeds)
+    for seed, out in zip(seeds, (u, v, w), strict=True):
+        draw_seeded(seed, out)
     return u, v, w
 
 
@@ -223,7 +251,7 @@ class NoiseBank:
             return False
         try:
             if not drawn[i]:  # as draw_noise: RandomState(seed) filled in order
-                noise[i] = np.random.RandomState(key[i]).standard_normal((noise.shape[1], 2))
+                draw_seeded(key[i], noise[i])
                 drawn[i] = True
         finally:
             lock.release()
