@@ -58,11 +58,11 @@ def load_copy(src: Path) -> ModuleType:
     return importlib.import_module(ALIAS)
 
 
-def block_args(pkg: str, dt_s: float, seconds: float,
-               turb_samples: int = 0) -> tuple[Any, tuple[Any, ...], int]:  # fmt: skip
-    """``fly_block`` of package ``pkg`` and its arguments for 16 disturbed long-survey runs
-    (their turbulence series repeated to ``turb_samples`` samples where that is longer: the
-    series a longer mission's block carries)."""
+def block_args(pkg: str, dt_s: float, seconds: float, turb_samples: int = 0,
+               lanes: int = 0) -> tuple[Any, tuple[Any, ...], int]:  # fmt: skip
+    """``fly_block`` of package ``pkg`` and its arguments for 16 (or ``lanes``) disturbed
+    long-survey runs (their turbulence series repeated to ``turb_samples`` samples where that
+    is longer: the series a longer mission's block carries)."""
     api = importlib.import_module(f"{pkg}.api")
     L = importlib.import_module(f"{pkg}.core.layout")
     loop = importlib.import_module(f"{pkg}.core.loop")
@@ -71,7 +71,7 @@ def block_args(pkg: str, dt_s: float, seconds: float,
     nav = importlib.import_module(f"{pkg}.navigation")
     presets = importlib.import_module(f"{pkg}.presets")
     scenarios = importlib.import_module(f"{pkg}.scenarios")
-    lanes, vehicle = loop.LANES, presets.M690A
+    lanes, vehicle = lanes or loop.LANES, presets.M690A
     scenario = scenarios.SCENARIOS["long-survey-all"]
     table = mc.draw_runs(scenario.spec(runs=lanes), vehicle, scenario.wind)
     options = api.SimOptions(dt_s=dt_s, max_flight_time_s=seconds, output_rate_hz=1.0)

@@ -2,12 +2,14 @@
 
 Every width flies the same 16 disturbed long-survey runs (``ab_inproc.block_args``: the
 Monte-Carlo's draws, output at 1 Hz, ``--seconds`` of flight each, so that every lane flies
-the same number of steps): W = 16 in one call, W = 8 in two, ..., W = 1 in sixteen. The
+the same number of steps): W = 16 in one call, W = 8 in two, ..., W = 1 in sixteen (``--runs``
+more, a multiple of every width: W = 24 and 32 need 96). The
 widths take turns, round after round, in one process (the load is shared alike); the figure
 is the median (and best) CPU time of a round's 16 runs per lane-step, and its ratio to W = 16::
 
     .venv/bin/python tests/benchmarks/bench_widths.py --dt 0.001 --seconds 20 --rounds 9
     .venv/bin/python tests/benchmarks/bench_widths.py --dt 0.01 --seconds 120 --rounds 15
+    .venv/bin/python tests/benchmarks/bench_widths.py --widths 16,24,32 --runs 96 --rounds 7
 
 Widths other than this checkout's entry points (``fly`` W = 1, ``fly_quad``, ``fly_block``)
 are compiled here as throwaway entry points around ``engine.core.loop.simulate_kernel``.
@@ -52,9 +54,20 @@ def _fly8(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
     loop.simulate_kernel(runs, flight, outputs, r0, 8)
 
 
+@njit
+def _fly24(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
+    loop.simulate_kernel(runs, flight, outputs, r0, 24)
+
+
+@njit
+def _fly32(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
+    loop.simulate_kernel(runs, flight, outputs, r0, 32)
+
+
 def kernels() -> dict[int, object]:
     """The entry point per width: the checkout's where it has one."""
-    found: dict[int, object] = {1: loop.fly, 2: _fly2, 4: _fly4, 8: _fly8, 16: loop.fly_block}
+    found: dict[int, object] = {1: loop.fly, 2: _fly2, 4: _fly4, 8: _fly8, 16: loop.fly_block,
+                                24: _fly24, 32: _fly32}  # fmt: skip
     quad = getattr(loop, "fly_quad", None)
     if quad is not None:
         found[getattr(loop, "QUAD_LANES", 4)] = quad
@@ -67,9 +80,10 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--rounds", type=int, default=9)
     parser.add_argument("--widths", default="1,2,4,8,16")
+    parser.add_argument("--runs", type=int, default=16, help="runs flown by every width")
     parser.add_argument("--llvm", default="", help="LLVM options (use a fresh NUMBA_CACHE_DIR)")
     a = parser.parse_args()
-    _f, args, lane_steps = block_args("engine", a.dt, a.seconds)
+    _f, args, lane_steps = block_args("engine", a.dt, a.seconds, lanes=a.runs)
     runs, flight, outputs, _r0 = args
     widths = [int(w) for w in a.widths.split(",")]
     table = kernels()
@@ -82,7 +96,7 @@ def main() -> None:
         for w in widths:
             kernel = table[w]
             c0 = time.process_time()
-            for r0 in range(0, loop.LANES, w):
+            for r0 in range(0, a.runs, w):
                 kernel(runs, flight, outputs, r0)  # type: ignore[operator]
             times[w].append(time.process_time() - c0)
     med = {w: statistics.median(t) / lane_steps * 1e9 for w, t in times.items()}
@@ -90,6 +104,7 @@ def main() -> None:
         "dt_s": a.dt,
         "seconds": a.seconds,
         "rounds": a.rounds,
+        "runs": a.runs,
         "unit": "ns per lane-step (CPU), median of rounds",
         "median_ns": med,
         "best_ns": {w: min(t) / lane_steps * 1e9 for w, t in times.items()},
