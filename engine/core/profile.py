@@ -99,9 +99,9 @@ def rk4_chain(s0: np.ndarray, vp: np.ndarray, cmd: np.ndarray, n: int, dt_s: flo
     ``mode`` :data:`CHAIN_STEPS`: each step starts from the last one's state, as in the
     kernel. :data:`CHAIN_STAGES`: every step starts from ``s0`` (the steps are independent,
     the four stages of a step still depend on each other). :data:`CHAIN_NONE`: all four
-    evaluations read ``s0``: no evaluation waits for another. Equal times mean the scalar
-    derivative function is bound by its instructions' throughput, not by the latency of its
-    dependency chain (docs/performance.md 2g).
+    evaluations read ``s0``: no evaluation waits for another. Equal times mean that
+    consecutive evaluations do not overlap whether they depend on each other or not: the time
+    is one evaluation's own (docs/performance.md 2g).
     """
     W = 1
     s = s0.copy()

@@ -1,4 +1,4 @@
-"""Is the single run's derivative function latency- or throughput-bound? (docs/performance.md 2g)
+"""Do the single run's derivative evaluations overlap? (docs/performance.md 2g)
 
 Times ``engine.core.profile.rk4_chain`` (four scalar derivative evaluations and the RK4 sums
 per step, one lane of the long survey's first disturbed run at its start, the commands held)
