@@ -161,13 +161,19 @@ class Dispatcher:
         when it is not on a worker or its executor cannot tell. Safe from any thread.
 
         Never less than it said before: a run that outlives its first turbulence horizon is
-        flown again from the start (``engine.api.simulate``), and its clock with it."""
+        flown again from the start (``engine.api.simulate``), and its clock with it; and once
+        the run is over and its clock released (``app.shm``: the block is freed when the
+        worker's future resolves), while its result is still being stored, the furthest time
+        it reported rather than None (the API's progress would fall back to an estimate from
+        the elapsed time, which may be lower: a progress bar going back, seen from the web
+        page, 99 % then 82.3 %)."""
         handle = self._handles.get(job_id)
         times = handle.times_s() if handle is not None else None
-        if not times:
-            return None
         with self._furthest_lock:
-            t = max(sum(times) / len(times), self._furthest.get(job_id, 0.0))
+            before = self._furthest.get(job_id)
+            if not times:
+                return before
+            t = max(sum(times) / len(times), before or 0.0)
             if job_id in self._handles:
                 self._furthest[job_id] = t
         return t

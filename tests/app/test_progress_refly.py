@@ -5,7 +5,10 @@ worker, shared memory and the kernel."""
 from __future__ import annotations
 
 import asyncio
+import sqlite3
 import time
+
+import pytest
 
 from engine.api import FIRST_HORIZON_FACTOR, FIRST_HORIZON_MARGIN_S
 from tests.conftest import running
@@ -45,3 +48,51 @@ async def test_a_run_flown_again_reports_no_time_going_back(settings_factory):
         # Watched during both flights: readings up to the first horizon and past it.
         assert len(seen) > 10 and seen[-1] > horizon_s and min(seen) < horizon_s, seen
         assert seen == sorted(seen), seen
+
+
+async def test_progress_does_not_go_back_while_the_result_is_stored(settings_factory):
+    """Once a run is over, its clock (the shared-memory block, ``app.shm``) is released at once,
+    while its result is still being written: the job stays ``running`` and the API reads no
+    simulated time. It used to fall back to the estimate from the elapsed time, lower than the
+    progress already shown (the web page saw 99 % then 82.3 %). The store is held here by a
+    real writer holding SQLite's write lock (a busy database), within its 5 s busy timeout."""
+    settings = settings_factory()
+    if not settings.sqlalchemy_url.startswith("sqlite:"):
+        pytest.skip("holds SQLite's write lock")
+    async with running(settings) as svc:
+        dispatcher = svc.app.state.dispatcher
+        r = await svc.client.post("/v1/predictions", json=HEADWIND)
+        assert r.status_code == 202, r.text
+        job_id = r.json()["id"]
+        seen: list[tuple[float, float]] = []  # (simulated time, progress) while it flies
+        deadline = time.monotonic() + 180.0
+        while not seen or seen[-1][0] < 5.0:  # a few readings into the flight
+            assert time.monotonic() < deadline, seen
+            now = (await svc.client.get(f"/v1/jobs/{job_id}")).json()
+            assert now["status"] in ("queued", "running"), now
+            if now["simulated_time_s"]:
+                seen.append((now["simulated_time_s"], now["progress_pct"]))
+            await asyncio.sleep(0.02)
+        lock = sqlite3.connect(settings.data_dir / "mission-energy.db", timeout=5.0)
+        try:
+            lock.execute("BEGIN IMMEDIATE")  # the write lock: the result's store waits
+            handle = dispatcher._handles[job_id]  # the run on its worker (internal: the window)
+            while not handle.future.done():
+                assert time.monotonic() < deadline
+                now = (await svc.client.get(f"/v1/jobs/{job_id}")).json()
+                seen.append((now["simulated_time_s"], now["progress_pct"]))
+                await asyncio.sleep(0.02)
+            assert handle.times_s() is None  # the clock is released; the store is waiting
+            await asyncio.sleep(0.3)
+            held = (await svc.client.get(f"/v1/jobs/{job_id}")).json()
+        finally:
+            lock.rollback()
+            lock.close()
+        assert held["status"] == "running", held
+        assert held["simulated_time_s"] == max(t for t, _ in seen), (held, seen[-3:])
+        assert held["progress_pct"] >= max(p for _, p in seen), (held, seen[-3:])
+        while now["status"] in ("queued", "running"):
+            assert time.monotonic() < deadline
+            await asyncio.sleep(0.05)
+            now = (await svc.client.get(f"/v1/jobs/{job_id}")).json()
+        assert now["status"] == "succeeded", now
