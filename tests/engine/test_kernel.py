@@ -10,7 +10,14 @@ from engine.api import FAST_OPTIONS, SimOptions, simulate
 from engine.core import layout as L
 from engine.core.inputs import FlightConfig, flight_config, outputs, run_arrays
 from engine.core.loop import LANES, fly
-from engine.core.profile import PHASES, repeat_phase
+from engine.core.profile import (
+    CHAIN_NONE,
+    CHAIN_STAGES,
+    CHAIN_STEPS,
+    PHASES,
+    repeat_phase,
+    rk4_chain,
+)
 from engine.presets import M690A
 from engine.reference import LONG_SURVEY, SHORT_TRIANGLE
 
@@ -70,6 +77,31 @@ def test_vehicle_reciprocals_are_exact() -> None:
     assert vp[L.V_INV_MASS] == 1.0 / M690A.mass_kg
     assert vp[L.V_INV_TE] == 1.0 / M690A.motor_time_constant_s
     assert vp[L.V_INV_KT] == 1.0 / M690A.motor_torque_constant_n_m_a
+
+
+def test_the_rk4_chain_timer_takes_rk4_steps() -> None:
+    """``rk4_chain`` (bench_rk4_chain.py) takes the kernel's RK4 step: its checksum after one
+    step from rest in a wind (``s[0]`` plus the last stage input's x) is that of the same
+    step computed here from ``derivatives``; chained steps differ from repeated first ones."""
+    from tests.engine.helpers import hover_state, rates
+
+    s0 = hover_state(M690A)
+    vp = M690A.to_array()
+    cmd = np.concatenate([s0[L.S_OMEGA : L.S_OMEGA + 4] * 1.01, [3.0, 2.0, 0.0]])
+    dt = 0.001
+
+    def f(state: np.ndarray) -> np.ndarray:
+        return rates(M690A, state, cmd[:4], (3.0, 2.0, 0.0))[0]
+
+    k1 = f(s0)
+    k2 = f(s0 + 0.5 * dt * k1)
+    k3 = f(s0 + 0.5 * dt * k2)
+    k4 = f(s0 + dt * k3)
+    s1 = s0 + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    assert rk4_chain(s0, vp, cmd, 1, dt, CHAIN_STEPS) == s1[0] + (s0 + dt * k3)[0]
+    assert rk4_chain(s0, vp, cmd, 1, dt, CHAIN_STAGES) == s0[0] + s1[0]
+    steps, stages = (rk4_chain(s0, vp, cmd, 50, dt, m) for m in (CHAIN_STEPS, CHAIN_STAGES))
+    assert steps != stages and np.isfinite(rk4_chain(s0, vp, cmd, 50, dt, CHAIN_NONE))
 
 
 def test_every_phase_timer_runs_and_does_work() -> None:
