@@ -11,7 +11,8 @@ an ``engine`` of its own, and compare the two JSON lines::
 
 Hashes every output row and summary of ``fly_block`` on the 16 disturbed runs of
 ``bench_kernel_phases.py`` (the first 120 s of flight, dt = 1 ms and 10 ms), and prints the
-long survey's energy flown alone at the fast step (``--full``: also at dt = 1 ms, ~1 s more).
+long survey flown alone at the fast step, its energy and a hash of its output series
+(``--full``: also at dt = 1 ms, ~1 s more).
 """
 
 from __future__ import annotations
@@ -45,11 +46,13 @@ def main() -> None:
         o = args[2]
         data = np.nan_to_num(o.out, nan=-7.0).tobytes() + o.summary.tobytes()
         res[f"block_{dt}_sha256"] = hashlib.sha256(data).hexdigest()[:16]
-    res["single_fast_energy_j"] = repr(simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind,
-                                                FAST_OPTIONS).energy_j)  # fmt: skip
-    if a.full:
-        res["single_1ms_energy_j"] = repr(simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind,
-                                                   SimOptions()).energy_j)  # fmt: skip
+    for name, options in (("fast", FAST_OPTIONS), ("1ms", SimOptions())):
+        if name == "1ms" and not a.full:
+            continue
+        run = simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind, options)
+        res[f"single_{name}_energy_j"] = repr(run.energy_j)
+        series = np.ascontiguousarray(run.series).tobytes()  # every output row of the flight
+        res[f"single_{name}_series_sha256"] = hashlib.sha256(series).hexdigest()[:16]
     print(json.dumps(res))
 
 
