@@ -27,13 +27,15 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
 import llvmlite.binding as llvm
 import numba
-from numba.core import caching
+from numba.core import caching, codegen
+from numba.core.registry import cpu_target
 
 try:
     import fcntl
@@ -94,6 +96,38 @@ llvm.set_option("", f"-memory-check-merge-threshold={MEMORY_CHECK_MERGE_THRESHOL
 #: above: process-wide, set before the first compile, keys the cache through this file's hash.
 VECTORIZER_MIN_TRIP_COUNT = 4
 llvm.set_option("", f"-vectorizer-min-trip-count={VECTORIZER_MIN_TRIP_COUNT}")
+
+#: Numba JIT-compiles x86-64 code for LLVM's large code model ("jitdefault", static
+#: relocations): every floating-point constant is read through a ``movabsq`` of its 64-bit
+#: address into a register, then a load (131 ``movabsq`` in the single run's derivative
+#: function, 1 097 instructions). In the small code model with position-independent code the
+#: constants are RIP-relative operands of the instruction that uses them (0 ``movabsq``, 968
+#: instructions): the same operations, the same results bit for bit, fewer instructions and
+#: registers; the single run 3-9 % faster (docs/performance.md §2h). It needs each compiled
+#: object's code and constants within 2 GiB of each other, which llvmlite's memory manager
+#: guarantees: it reserves one block for all of an object's sections (llvmlite PR #1009,
+#: numba's default on AArch64, where the code model is small anyway). External symbols (libm,
+#: numba's runtime) are reached through the object's GOT, as in a shared library. Set before
+#: the first compile, process-wide, like the LLVM options above; kernels cached without it
+#: are not loaded (this file's hash keys the cache folder).
+SMALL_CODE_MODEL = True
+_jit_tm_options: Callable[[Any, dict[str, Any]], None] = codegen.JITCPUCodegen._customize_tm_options
+
+
+def _small_code_model(self: codegen.JITCPUCodegen, options: dict[str, Any]) -> None:
+    """Numba's JIT target-machine options, in the small code model with PIC on x86-64."""
+    _jit_tm_options(self, options)
+    if SMALL_CODE_MODEL and options.get("reloc") == "static":  # x86 (numba: "static" there)
+        options["reloc"], options["codemodel"] = "pic", "small"
+
+
+if getattr(codegen.JITCPUCodegen._customize_tm_options, "__name__", "") != "_small_code_model":
+    if "_toplevel_target_context" in cpu_target.__dict__:  # numba compiled before this import
+        warnings.warn("numba's CPU target was made before engine._jit was imported: the "
+                      "kernels compile in numba's large code model (slower, same results)",
+                      RuntimeWarning, stacklevel=2)  # fmt: skip
+    codegen.JITCPUCodegen._customize_tm_options = _small_code_model  # type: ignore[method-assign]
+    numba.config.USE_LLVMLITE_MEMORY_MANAGER = True  # type: ignore[attr-defined]
 
 #: The lock file of a cache folder (one per folder numba writes in).
 LOCK_NAME = ".index.lock"
