@@ -103,13 +103,13 @@ llvm.set_option("", f"-vectorizer-min-trip-count={VECTORIZER_MIN_TRIP_COUNT}")
 #: function, 1 097 instructions). In the small code model with position-independent code the
 #: constants are RIP-relative operands of the instruction that uses them (0 ``movabsq``, 968
 #: instructions): the same operations, the same results bit for bit, fewer instructions and
-#: registers; the single run 3-9 % faster (docs/performance.md §2h). It needs each compiled
-#: object's code and constants within 2 GiB of each other, which llvmlite's memory manager
-#: guarantees: it reserves one block for all of an object's sections (llvmlite PR #1009,
-#: numba's default on AArch64, where the code model is small anyway). External symbols (libm,
-#: numba's runtime) are reached through the object's GOT, as in a shared library. Set before
-#: the first compile, process-wide, like the LLVM options above; kernels cached without it
-#: are not loaded (this file's hash keys the cache folder).
+#: registers; the single run ~4 % faster at 1 ms, the 16-lane block unchanged
+#: (docs/performance.md §2h). It needs each compiled object's code and constants within 2 GiB
+#: of each other, which llvmlite's memory manager guarantees: it reserves one block for all of
+#: an object's sections (llvmlite PR #1009, numba's default on AArch64). External symbols
+#: (libm, numba's runtime) are reached through the object's GOT, as in a shared library. Set
+#: before the first compile, process-wide, like the LLVM options above; kernels cached without
+#: it are not loaded (this file's hash keys the cache folder).
 SMALL_CODE_MODEL = True
 _jit_tm_options: Callable[[Any, dict[str, Any]], None] = codegen.JITCPUCodegen._customize_tm_options
 

@@ -7,6 +7,10 @@ Run it alternately with each checkout's engine first on the path, from a folder 
 
 ``--profile``: instead, cProfile of 5 calls at the fast step after a warm-up, the own time
 (ms per call) of the functions around the kernel (docs/performance.md §5c).
+``--block``: instead, CPU ns per run-step of one 16-lane ``fly_block`` call (``--dt``,
+``--seconds`` of flight, best and median of ``--calls``). Both modes also serve a setting that
+is process-wide (``engine._jit``'s code model), which ``ab_inproc.py`` cannot compare:
+``tests/benchmarks/alternate.sh OLD single|block`` runs this script on both sides.
 ``--wind-lanes``: the kernel's copy of a 16-lane block's turbulence (``loop._wind_lanes``),
 best thread CPU of 7, for series of the long survey's time limit and first horizon and
 around 32 MiB (glibc's largest mmap threshold), with the noise draws and the filter of one
@@ -40,18 +44,45 @@ def _run(options: SimOptions) -> None:
     simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind, options)
 
 
-def ab() -> dict[str, object]:
+def _run_energy(options: SimOptions) -> str:
+    return repr(simulate(LONG_SURVEY.mission, M690A, LONG_SURVEY.wind, options).energy_j)
+
+
+def ab(repeats: tuple[int, int] = (7, 3)) -> dict[str, object]:
     _run(FAST_OPTIONS)  # compile or load
     out: dict[str, object] = {"engine": engine.__file__}
-    for name, options, repeat in (("fast", FAST_OPTIONS, 7), ("dt1ms", SimOptions(), 3)):
+    for name, options, repeat in (("fast", FAST_OPTIONS, repeats[0]),
+                                  ("dt1ms", SimOptions(), repeats[1])):  # fmt: skip
         best = float("inf")
         for _ in range(repeat):
             t0 = time.process_time()
             _run(options)
             best = min(best, time.process_time() - t0)
         out[f"{name}_cpu_s"] = best
+        out[f"{name}_energy_j"] = _run_energy(options)  # the bits, to compare the sides
     out["load_average"] = os.getloadavg()[0]
     return out
+
+
+def block(dt_s: float, seconds: float, calls: int) -> dict[str, object]:
+    """CPU ns per run-step of one 16-lane ``fly_block`` call (``ab_inproc.block_args``: 16
+    disturbed long-survey runs, ``seconds`` of flight each), best and median of ``calls``."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from ab_inproc import block_args
+
+    fly, args, run_steps = block_args("engine", dt_s, seconds)
+    fly(*args)  # compile or load
+    times = []
+    for _ in range(calls):
+        t0 = time.process_time()
+        fly(*args)
+        times.append((time.process_time() - t0) / run_steps * 1e9)
+    return {"engine": engine.__file__, "dt_s": dt_s, "seconds": seconds,
+            "best_ns": min(times), "median_ns": float(np.median(times)),
+            "load_average": os.getloadavg()[0]}  # fmt: skip
 
 
 def profile(calls: int = 5) -> dict[str, object]:
@@ -116,13 +147,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--wind-lanes", action="store_true")
+    parser.add_argument("--block", action="store_true", help="the 16-lane block instead")
+    parser.add_argument("--dt", type=float, default=0.001, help="--block: the step (s)")
+    parser.add_argument("--seconds", type=float, default=30.0, help="--block: flight (s)")
+    parser.add_argument("--calls", type=int, default=5, help="--block: timed calls")
+    parser.add_argument("--repeats", default="7,3", help="best of: fast step, 1 ms")
     args = parser.parse_args()
     if args.profile:
         print(json.dumps(profile()))
     elif args.wind_lanes:
         print(json.dumps(wind_lanes()))
+    elif args.block:
+        print(json.dumps(block(args.dt, args.seconds, args.calls)))
     else:
-        print(json.dumps(ab()))
+        fast, dt1ms = (int(n) for n in args.repeats.split(","))
+        print(json.dumps(ab((fast, dt1ms))))
 
 
 if __name__ == "__main__":
