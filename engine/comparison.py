@@ -83,9 +83,14 @@ def theil_inequality(measured: ArrayLike, predicted: ArrayLike) -> float:
     m, p = _pairs(measured, predicted)
     if m.size == 0:
         return math.nan
-    den = math.sqrt(float(np.mean(p**2))) + math.sqrt(float(np.mean(m**2)))
-    if den == 0.0:
+    # TIC does not depend on the scale: divided by the largest magnitude first, the squares
+    # neither underflow (a series of 1e-161 would square to zero and read as identical to
+    # zeros) nor overflow.
+    scale = max(float(np.max(np.abs(m))), float(np.max(np.abs(p))))
+    if scale == 0.0:
         return 0.0
+    m, p = m / scale, p / scale
+    den = math.sqrt(float(np.mean(p**2))) + math.sqrt(float(np.mean(m**2)))
     return float(np.sqrt(np.mean((p - m) ** 2)) / den)
 
 

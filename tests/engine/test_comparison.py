@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from engine.comparison import (
@@ -67,6 +67,8 @@ def test_non_finite_pairs_are_skipped_and_none_left_is_nan():
     st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=30),
     st.floats(0.01, 100.0),
 )
+@example([0.0], [1.1963913417657574e-161], 0.125)  # squares below the smallest double
+@example([1e200, -3e200], [2e200, 1e200], 50.0)  # squares above the largest
 def test_tic_is_bounded_symmetric_and_scale_free(a, b, scale):
     n = min(len(a), len(b))
     m, p = np.array(a[:n]), np.array(b[:n])
