@@ -129,6 +129,36 @@ if getattr(codegen.JITCPUCodegen._customize_tm_options, "__name__", "") != "_sma
     codegen.JITCPUCodegen._customize_tm_options = _small_code_model  # type: ignore[method-assign]
     numba.config.USE_LLVMLITE_MEMORY_MANAGER = True  # type: ignore[attr-defined]
 
+#: Numba links the module of every kernel a kernel calls into the caller's compiled library
+#: (each library carries its own copy of its callees) and marks the copies ``linkonce_odr``:
+#: weak symbols, so that copies in several libraries may coexist. Nothing outside a library
+#: calls them (numba looks up a library's own entry points only), but a weak function keeps its
+#: signature: each array argument stays seven words (meminfo, parent, size, item size, data
+#: pointer, shape, stride) although the kernels read the data pointer alone, so the single run's
+#: four calls of ``derivatives`` per step each pushed ~30 words on the stack and went through
+#: the PLT (276 ``push`` in ``simulate_kernel``, a third of its samples by
+#: ``tests/benchmarks/perf_kernel.py``). Made internal before numba optimises the library,
+#: LLVM drops the words no callee reads (dead-argument elimination), passes the rest in
+#: registers (11 ``push`` left), calls directly and inlines the callees called once
+#: (``control``): the same operations on the same numbers, bit for bit; the single long survey
+#: ~20 % faster (docs/performance.md §2i). Applied to every library compiled after this import,
+#: process-wide; kernels cached without it are not loaded (this file's hash keys the cache).
+INTERNAL_CALLEES = True
+_optimize_final_module: Callable[[Any], None] = codegen.CPUCodeLibrary._optimize_final_module
+
+
+def _internal_callees(self: codegen.CPUCodeLibrary) -> None:
+    """Numba's optimisation of a library's final module, with its linked-in callees internal."""
+    if INTERNAL_CALLEES:
+        for fn in self._final_module.functions:
+            if not fn.is_declaration and fn.linkage == llvm.Linkage.linkonce_odr:
+                fn.linkage = "internal"
+    _optimize_final_module(self)
+
+
+if getattr(codegen.CPUCodeLibrary._optimize_final_module, "__name__", "") != "_internal_callees":
+    codegen.CPUCodeLibrary._optimize_final_module = _internal_callees  # type: ignore[method-assign]
+
 #: The lock file of a cache folder (one per folder numba writes in).
 LOCK_NAME = ".index.lock"
 
@@ -177,4 +207,5 @@ def njit(func: F) -> F:
             func, cache=True, nogil=True, error_model="numpy", fastmath=_FASTMATH
         ),
     )
+
 

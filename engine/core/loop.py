@@ -152,15 +152,17 @@ def _wind_window(i: int, i0: np.int64, tb: np.ndarray, turb: np.ndarray, run: np
 def _wind_step(i: int | np.int64, f: float, wm: np.ndarray, tb: np.ndarray, cmd: np.ndarray,
                W: int) -> None:  # fmt: skip
     """Every lane's mean wind plus turbulence interpolated at sample ``i`` + ``f`` (NED, m/s)
-    into ``cmd`` rows 4-6 (:func:`_wind_index`, :func:`_wind_lanes`)."""
-    if tb.shape[0] == 1:  # no turbulence
-        for j in range(3 * W):
-            cmd[4 * W + j] = wm[j]
-        return
-    lo_row, hi_row = tb[i], tb[i + 1]
+    into ``cmd`` rows 4-6 (:func:`_wind_index`, :func:`_wind_lanes`).
+
+    One path, no row views (``tb[i]``) and no early return: inlined into the time loop
+    (``engine._jit.INTERNAL_CALLEES``), numba's reference-count pruning removes the increments of
+    its array arguments only then, which otherwise cost two atomic calls per array and step."""
+    turbulent = tb.shape[0] > 1
+    i1 = i + 1 if turbulent else i
     for j in range(3 * W):
-        lo = lo_row[j]
-        cmd[4 * W + j] = wm[j] + lo + f * (hi_row[j] - lo)
+        lo = tb[i, j]
+        gust = wm[j] + lo + f * (tb[i1, j] - lo)
+        cmd[4 * W + j] = gust if turbulent else wm[j]
 
 
 @njit
