@@ -141,8 +141,9 @@ if getattr(codegen.JITCPUCodegen._customize_tm_options, "__name__", "") != "_sma
 #: LLVM drops the words no callee reads (dead-argument elimination), passes the rest in
 #: registers (11 ``push`` left), calls directly and inlines the callees called once
 #: (``control``): the same operations on the same numbers, bit for bit; the single long survey
-#: ~20 % faster (docs/performance.md §2i). Applied to every library compiled after this import,
-#: process-wide; kernels cached without it are not loaded (this file's hash keys the cache).
+#: 13 % faster at both steps, the 16-lane block unchanged (docs/performance.md §2i). Applied
+#: to every library compiled after this import, process-wide; kernels cached without it are
+#: not loaded (this file's hash keys the cache).
 INTERNAL_CALLEES = True
 _optimize_final_module: Callable[[Any], None] = codegen.CPUCodeLibrary._optimize_final_module
 
