@@ -1,6 +1,13 @@
-"""Small wrappers to evaluate the kernels at one state."""
+"""Small wrappers to evaluate the kernels at one state, or compile them in a fresh process."""
 
 from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -29,3 +36,13 @@ def hover_state(vehicle: VehicleParams) -> np.ndarray:
     s[L.S_Z] = -10.0
     s[L.S_OMEGA : L.S_OMEGA + 4] = vehicle.hover_rotor_speed_rad_s()
     return s
+
+
+def fresh_compile(script: str, arg: str, cache_dir: Path) -> dict[str, Any]:
+    """The JSON object that ``script`` prints last, run with ``arg`` in a fresh interpreter and
+    numba cache folder (machine code loaded from a cache has no assembly to inspect)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)}
+    done = subprocess.run([sys.executable, "-c", script, arg], env=env, capture_output=True,
+                          text=True, timeout=300, check=True)  # fmt: skip
+    out: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    return out

@@ -11,15 +11,12 @@ results must agree bit for bit and only the engine's machine code may be free of
 
 from __future__ import annotations
 
-import json
-import os
 import platform
-import subprocess
-import sys
-from pathlib import Path
 from typing import Any
 
 import pytest
+
+from tests.engine.helpers import fresh_compile
 
 pytestmark = pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"),
                                 reason="numba's large JIT code model is x86-64's")  # fmt: skip
@@ -44,18 +41,11 @@ print(json.dumps({"movabs": asm.count("movabs"), "rip": asm.count("(%rip)"),
 """
 
 
-def _compile(folder: Path, small: bool) -> dict[str, Any]:
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(folder / ("small" if small else "large"))}
-    done = subprocess.run([sys.executable, "-c", SCRIPT, "1" if small else "0"], env=env,
-                          capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
-    out: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
-    return out
-
-
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory: pytest.TempPathFactory) -> dict[bool, dict[str, Any]]:
     folder = tmp_path_factory.mktemp("code_model")
-    return {small: _compile(folder, small) for small in (True, False)}
+    return {small: fresh_compile(SCRIPT, "1" if small else "0", folder / str(small))
+            for small in (True, False)}  # fmt: skip
 
 
 def test_constants_are_rip_relative_in_the_small_code_model(

@@ -11,14 +11,11 @@ off: the results must agree bit for bit and only the engine's call may go throug
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 from typing import Any
 
 import pytest
+
+from tests.engine.helpers import fresh_compile
 
 SCRIPT = """
 import hashlib, json, sys
@@ -37,18 +34,11 @@ print(json.dumps({"plt_calls": sum("@PLT" in line for line in calls),
 """
 
 
-def _compile(folder: Path, internal: bool) -> dict[str, Any]:
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(folder / ("internal" if internal else "weak"))}
-    done = subprocess.run([sys.executable, "-c", SCRIPT, "1" if internal else "0"], env=env,
-                          capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
-    out: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
-    return out
-
-
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory: pytest.TempPathFactory) -> dict[bool, dict[str, Any]]:
     folder = tmp_path_factory.mktemp("linkage")
-    return {internal: _compile(folder, internal) for internal in (True, False)}
+    return {internal: fresh_compile(SCRIPT, "1" if internal else "0", folder / str(internal))
+            for internal in (True, False)}  # fmt: skip
 
 
 def test_callees_are_called_directly_and_give_the_same_bits(
