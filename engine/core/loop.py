@@ -154,9 +154,10 @@ def _wind_step(i: int | np.int64, f: float, wm: np.ndarray, tb: np.ndarray, cmd:
     """Every lane's mean wind plus turbulence interpolated at sample ``i`` + ``f`` (NED, m/s)
     into ``cmd`` rows 4-6 (:func:`_wind_index`, :func:`_wind_lanes`).
 
-    One path, no row views (``tb[i]``) and no early return: inlined into the time loop
-    (``engine._jit.INTERNAL_CALLEES``), numba's reference-count pruning removes the increments of
-    its array arguments only then, which otherwise cost two atomic calls per array and step."""
+    One path, with no row views (``tb[i]``) and no early return, so that once it is inlined
+    into the time loop (``engine._jit.INTERNAL_CALLEES``) numba's reference-count pruning
+    removes the increments and decrements of its array arguments: two atomic calls per array
+    and step otherwise."""
     turbulent = tb.shape[0] > 1
     i1 = i + 1 if turbulent else i
     for j in range(3 * W):
