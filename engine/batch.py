@@ -48,7 +48,7 @@ from engine.turbulence import (
     steps_within,
 )
 from engine.vehicle import VehicleParams
-from engine.workplan import QUAD_CALL_LANES, SINGLE_RUN_LANES, plan_counts
+from engine.workplan import QUAD_CALL_LANES, SINGLE_RUN_LANES, plan_counts, tail_beside
 
 __all__ = ["BatchResult", "simulate_batch", "task_runs", "use_quad", "work_plan"]
 
@@ -238,6 +238,11 @@ class _Tasks:
         for i in range(r0, r1):  # the output is np.empty: NaN after each run's last row
             self.out[i, int(self.summaries[i, L.Y_N_OUT]) :] = np.nan
 
+    def fly_all(self, tasks: Sequence[tuple[Callable[..., None], int]]) -> None:
+        """:meth:`fly` each of ``tasks`` in turn."""
+        for kernel, r0 in tasks:
+            self.fly(kernel, r0)
+
     def _kernel(self, kernel: Callable[..., None], r0: int, runs: list[RunInputs],
                 turb: NDArray[np.float64], max_steps: NDArray[np.int64]) -> None:  # fmt: skip
         """Fly ``runs`` (the batch's runs from ``r0`` on) into their rows of the outputs."""
@@ -400,20 +405,27 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
     summaries = np.zeros((n_runs, L.NY))
     n_threads = max(1, threads or os.cpu_count() or 1)
     tasks = work_plan(n_runs, n_threads)
-    workers = min(len(tasks), n_threads)
+    n_blocks = sum(kernel is fly_block for kernel, _ in tasks)  # first in the plan
+    beside = tail_beside(n_blocks, len(tasks) - n_blocks, n_threads)
+    pooled, tail = (tasks[:n_blocks], tasks[n_blocks:]) if beside else (tasks, [])
+    workers = min(len(pooled), n_threads)
     flights = _Tasks(runs, needs, first_steps, flight_config(
         route, mission.lookahead_m, mission.waypoint_radius_m, winds[0].turbulence_dt_s,
         options.dt_s, ctrl_every, out_every), out, summaries, shared, 1 + shared_offset,
-        workers, full_steps=max_steps)  # fmt: skip
+        workers + beside, full_steps=max_steps)  # fmt: skip
     flights.set_plan(tasks)
     # Runs write disjoint rows of the outputs; the kernels release the GIL, so threads fly
-    # blocks and single runs at the same time, the blocks first (longest work first).
-    if workers <= 1:
+    # blocks and single runs at the same time, the blocks first (longest work first); where
+    # the blocks keep every thread busy, the narrow calls on one more thread from the start
+    # (engine.workplan.tail_beside).
+    if workers + beside <= 1:
         for kernel, r0 in tasks:
             flights.fly(kernel, r0)
     else:
-        with ThreadPoolExecutor(workers) as pool:
-            for done in [pool.submit(flights.fly, kernel, r0) for kernel, r0 in tasks]:
+        with ThreadPoolExecutor(workers) as pool, ThreadPoolExecutor(1) as side:
+            futures = [side.submit(flights.fly_all, tail)] if beside else []
+            futures += [pool.submit(flights.fly, kernel, r0) for kernel, r0 in pooled]
+            for done in futures:
                 done.result()
     n_rows = summaries[:, L.Y_N_OUT].astype(np.int64)
     charge_ah = summaries[:, L.Y_CHARGE] / 3600.0

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from engine.core.loop import LANES, QUAD_LANES
 
-__all__ = ["PLAN_TOLERANCE", "QUAD_CALL_LANES", "SINGLE_RUN_LANES", "plan_counts"]
+__all__ = ["PLAN_TOLERANCE", "QUAD_CALL_LANES", "SINGLE_RUN_LANES", "plan_counts", "tail_beside"]
 
 
 #: Cost of one run flown alone, in lanes of a block, measured on the long survey
@@ -34,6 +34,31 @@ def _makespan(costs: list[float], threads: int) -> float:
         i = free.index(min(free))
         free[i] += cost
     return max(free)
+
+
+def tail_beside(blocks: int, narrow: int, threads: int) -> bool:
+    """Whether a plan's ``narrow`` calls (4-lane and single runs) fly on a thread of their own,
+    beside the ``threads`` threads of its 16-lane blocks and from the start, rather than after
+    the blocks: where the blocks keep every thread busy, the tail would otherwise run last on
+    one thread while the others wait. 100 runs on 2 threads: three blocks on each thread and
+    the 4-lane call after them, 54 lanes' time; beside them, the cores shared, 51
+    (:func:`_plan_makespan`; measured 9.05-9.51 s against 9.46-9.50 s at dt = 1 ms,
+    docs/performance.md §2i)."""
+    return threads > 1 and blocks >= threads and narrow > 0
+
+
+def _plan_makespan(blocks: int, narrow: list[float], threads: int) -> float:
+    """When the last task of a plan ends: ``blocks`` 16-lane blocks and the ``narrow`` calls'
+    costs on ``threads`` threads (:func:`_makespan`), or, where :func:`tail_beside`, the blocks
+    on the threads and the narrow calls (cost T in all) on one more thread. The kernel's cores
+    are then shared by ``threads + 1`` threads until the tail ends, at T (n + 1) / n on n
+    threads, each block thread T further: the blocks end T / n later than alone (an estimate:
+    the operating system's fair share; at least the tail alone and the work over n threads)."""
+    if not tail_beside(blocks, len(narrow), threads):
+        return _makespan([float(LANES)] * blocks + narrow, threads)
+    tail = sum(narrow)
+    per_thread = _makespan([float(LANES)] * blocks, threads)
+    return max(per_thread + tail / threads, tail, (LANES * blocks + tail) / threads)
 
 
 #: Plans whose last task ends within this fraction of the soonest count as equally fast (the
@@ -69,15 +94,16 @@ def plan_counts(n_runs: int, threads: int = 1, quad: bool = True) -> tuple[int, 
     ``quad``.
 
     Of the plans of :func:`_plans`, those whose last task ends within
-    :data:`PLAN_TOLERANCE` of the soonest (:func:`_makespan` with the measured costs
+    :data:`PLAN_TOLERANCE` of the soonest (:func:`_plan_makespan` with the measured costs
     :data:`SINGLE_RUN_LANES`, :data:`QUAD_CALL_LANES`, the tasks taken longest first), then
     of them the one with the least work, then the fewest calls.
     """
     threads = max(1, threads)
     scored = []
     for b, q, s in _plans(n_runs, threads, quad):
-        costs = [float(LANES)] * b + [QUAD_CALL_LANES] * q + [SINGLE_RUN_LANES] * s
-        scored.append((_makespan(costs, threads), sum(costs), b + q + s, (b, q, s)))
+        narrow = [QUAD_CALL_LANES] * q + [SINGLE_RUN_LANES] * s
+        scored.append((_plan_makespan(b, narrow, threads), LANES * b + sum(narrow), b + q + s,
+                       (b, q, s)))  # fmt: skip
     soonest = min(x[0] for x in scored)
     _, _, counts = min(x[1:] for x in scored if x[0] <= soonest * (1.0 + PLAN_TOLERANCE))
     return counts

@@ -109,6 +109,32 @@ def test_thread_count_does_not_change_the_numbers() -> None:
     np.testing.assert_array_equal(one.summaries, two.summaries)
 
 
+def test_the_tail_beside_the_blocks_gives_the_same_numbers() -> None:
+    """36 runs on 2 threads: two blocks, one on each thread, and the 4-lane call on a third
+    thread beside them from the start (engine.workplan.tail_beside); the numbers of one
+    thread, which flies the calls one after another."""
+    from engine.batch import work_plan
+    from engine.core.loop import fly_block
+    from engine.workplan import _plan_makespan, tail_beside
+
+    n = 36
+    plan = work_plan(n, 2)
+    n_blocks = sum(k is fly_block for k, _ in plan)
+    assert (n_blocks, len(plan)) == (2, 3) and tail_beside(n_blocks, 1, 2)
+    assert not tail_beside(n_blocks, 1, 1) and not tail_beside(1, 1, 2)
+    assert _plan_makespan(6, [6.0], 2) == 51.0  # 100 runs: 48 lanes a thread, then 6 / 2
+    assert _plan_makespan(6, [6.0], 1) == 102.0  # one thread: one after another
+    rng = np.random.default_rng(3)
+    winds = [WindSpec(speed_m_s=rng.uniform(2.0, 7.0), from_azimuth_rad=rng.uniform(0, 6),
+                      turbulence=True, seeds=(i + 1, i + 2, i + 3)) for i in range(n)]  # fmt: skip
+    offsets = 0.05 * rng.standard_normal((n, len(OFFSET_COLUMNS)))
+    one, two = (simulate_batch(SHORT_TRIANGLE.mission, [M690A] * n, winds, FAST,
+                               initial_offsets=offsets, threads=t) for t in (1, 2))  # fmt: skip
+    assert two.outcomes == ["completed"] * n
+    np.testing.assert_array_equal(one.summaries, two.summaries)
+    np.testing.assert_array_equal(one.series, two.series)
+
+
 def test_initial_offset_moves_the_start() -> None:
     offset = np.zeros(len(OFFSET_COLUMNS))
     offset[:3] = [3.0, -2.0, -0.5]
