@@ -298,7 +298,8 @@ def simulate_batch(mission: MissionSpec, vehicles: Sequence[VehicleParams],
     fly in blocks of 16 side by side (the derivatives vectorise across them, about three times
     the throughput of one run after another), those left over in 4-lane blocks or alone
     (:func:`work_plan`, whichever ends soonest on the threads); the calls go over ``threads``
-    threads (None: one per core).
+    threads (None: one per core), and where the blocks keep every thread busy, the narrow calls
+    on one more (:func:`engine.workplan.tail_beside`).
 
     Parameters
     ----------
