@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import threading
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -35,6 +36,7 @@ from typing import Any, TypeVar, cast
 import llvmlite.binding as llvm
 import numba
 from numba.core import caching, codegen
+from numba.core.dispatcher import Dispatcher
 from numba.core.registry import cpu_target
 
 try:
@@ -159,6 +161,51 @@ def _internal_callees(self: codegen.CPUCodeLibrary) -> None:
 
 if getattr(codegen.CPUCodeLibrary._optimize_final_module, "__name__", "") != "_internal_callees":
     codegen.CPUCodeLibrary._optimize_final_module = _internal_callees  # type: ignore[method-assign]
+
+#: CPython (3.11 and later) keeps the frames of a thread's Python calls on a data stack of
+#: chunks, 16 KiB each, mapped (``mmap``) when a call needs room past the last chunk and unmapped
+#: as soon as that call returns. Numba's compiler is deeply recursive (a kernel's callees compile
+#: inside its type inference), so its calls cross chunk boundaries back and forth: a first
+#: compile of the single-run kernels mapped and unmapped a 16 KiB chunk 101 082 times (``strace
+#: -c``), and its page faults made 3-4 s of system time of a ~20 s compile (``os.times()``; the
+#: 16-lane block's group 18.9-21.7 s of CPU against 14.5-16.6 s without, alternately,
+#: docs/performance.md §6). A compile begun from Python therefore runs inside one frame with
+#: :data:`ROOMY_FRAME_SLOTS` unused local slots (8 bytes each, never read): CPython gives that
+#: frame a chunk of its own, the next power of two above its size (1 MiB), and the compiler's
+#: frames fit in the rest of it. Nothing else changes: the same compiles, the same machine code.
+#: ``ROOMY_COMPILE = False`` (before a compile) compiles as numba does, for an A/B.
+ROOMY_COMPILE = True
+ROOMY_FRAME_SLOTS = 65536
+_roomy = threading.local()
+_dispatcher_compile: Callable[..., Any] = Dispatcher.compile
+
+
+def _call_in_roomy_frame(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)``, called from a frame with :data:`ROOMY_FRAME_SLOTS` more local slots."""
+    return fn(*args)
+
+
+with contextlib.suppress(AttributeError, TypeError, ValueError):  # an interpreter without them
+    _code = _call_in_roomy_frame.__code__
+    _call_in_roomy_frame.__code__ = _code.replace(
+        co_varnames=_code.co_varnames + tuple(f"_slot{i}" for i in range(ROOMY_FRAME_SLOTS)),
+        co_nlocals=_code.co_nlocals + ROOMY_FRAME_SLOTS,
+    )
+
+
+def _roomy_compile(self: Dispatcher, sig: Any) -> Any:
+    """Numba's ``Dispatcher.compile``; the outermost one of a thread in a roomy frame."""
+    if not ROOMY_COMPILE or getattr(_roomy, "inside", False):  # or a callee's, inside it
+        return _dispatcher_compile(self, sig)
+    _roomy.inside = True
+    try:
+        return _call_in_roomy_frame(_dispatcher_compile, self, sig)
+    finally:
+        _roomy.inside = False
+
+
+if getattr(Dispatcher.compile, "__name__", "") != "_roomy_compile":
+    Dispatcher.compile = _roomy_compile  # type: ignore[method-assign]
 
 #: The lock file of a cache folder (one per folder numba writes in).
 LOCK_NAME = ".index.lock"
