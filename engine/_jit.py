@@ -138,7 +138,7 @@ if getattr(codegen.JITCPUCodegen._customize_tm_options, "__name__", "") != "_sma
 #: signature: each array argument stays seven words (meminfo, parent, size, item size, data
 #: pointer, shape, stride) although the kernels read the data pointer alone, so the single run's
 #: four calls of ``derivatives`` per step each pushed ~30 words on the stack and went through
-#: the PLT (276 ``push`` in ``simulate_kernel``, a third of its samples by
+#: the PLT (276 ``push`` in the time loop of the kernel, a third of its samples by
 #: ``tests/benchmarks/perf_kernel.py``). Made internal before numba optimises the library,
 #: LLVM drops the words no callee reads (dead-argument elimination), passes the rest in
 #: registers (11 ``push`` left), calls directly and inlines the callees called once

@@ -19,9 +19,9 @@ the same numbers.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
-from numba import literally  # type: ignore[attr-defined]
 
 from engine._jit import njit
 from engine.core import autopilot as AP
@@ -254,162 +254,156 @@ def _finish(y: np.ndarray, status: int, reason: int, t: float, n_out: int,
     y[L.Y_T_CUTOFF], y[L.Y_T_EMPTY] = mon[MON_T_CUTOFF * W + c], mon[MON_T_EMPTY * W + c]
 
 
-@njit
-def simulate_kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int,
-                    W: int) -> None:  # fmt: skip
-    """Fly runs ``r0 .. r0+W-1`` of the route side by side; write their outputs and summaries.
+def lanes_kernel(W: int, name: str) -> Callable[[RunArrays, FlightConfig, Outputs, int], None]:
+    """The kernel that flies ``W`` runs side by side, compiled as ``name``: Python calls
+    :func:`fly`, :func:`fly_quad` and :func:`fly_block`, made here (benchmarks make others).
 
-    Runs are rows of the per-run arrays (:mod:`engine.core.inputs`); lanes past the last run
-    fly copies of run ``r0`` and write nothing. ``W`` (a literal): 1, :data:`QUAD_LANES` or
-    :data:`LANES` lanes.
+    ``name(runs, flight, outputs, r0)`` flies runs ``r0 .. r0+W-1`` of the route side by side
+    and writes their outputs and summaries. Runs are rows of the per-run arrays
+    (:mod:`engine.core.inputs`); lanes past the last run fly copies of run ``r0`` and write
+    nothing. ``W`` is a constant of the compiled kernel (numba types a closure's variable as
+    a literal, as it does a global), so the loops over the lanes have constant trip counts, and
+    each lane count is its own entry point: a wrapper kernel calling one shared kernel with
+    a literal ``W`` made LLVM optimise and compile the whole kernel twice, ~1.2 s more of a
+    cold compile for the 16 lanes and ~0.7 s for one (docs/performance.md §6).
     """
-    W = literally(W)
-    state0, vp0, gains, wind_mean, turb, yaw0, accel, landing, max_steps = runs
-    route, lookahead_m, radius_m, turb_dt, dt_s, ctrl_every, out_every = flight
-    out, summary, shared, slot0 = outputs
-    n_runs = state0.shape[0]
-    run = np.empty(W, dtype=np.int64)  # the run each lane flies
-    active = np.zeros(W, dtype=np.bool_)
-    for c in range(W):
-        active[c] = r0 + c < n_runs
-        run[c] = r0 + c if active[c] else r0
-    s, tmp = np.empty(L.NX * W), np.empty(L.NX * W)
-    vp = np.empty(L.NV * W)
-    cmd = np.empty(7 * W)  # rotor speed commands (rows 0-3) and wind (rows 4-6)
-    n_ko = (L.NX + L.NA) * W
-    k1, k2, k3, k4 = np.empty(n_ko), np.empty(n_ko), np.empty(n_ko), np.empty(n_ko)
-    trig = np.empty(NTRIG * W)  # derivatives' scratch
-    ap_in = np.zeros(AP.NP * W)  # autopilot inputs and memory (engine.core.autopilot)
-    ap_mem = np.zeros(AP.NMEM * W)
-    gs = np.zeros((W, NGS))
-    mon = np.zeros(NMON * W)
-    mon[MON_VMIN * W : (MON_VMIN + 1) * W] = 1e300
-    mon[MON_T_CUTOFF * W : (MON_T_EMPTY + 1) * W] = -1.0
-    rows = np.zeros(W, dtype=np.int64)
-    lc = np.empty(NLC * W)  # per-lane guidance constants (engine.core.follow)
-    for c in range(W):
-        r = run[c]
-        for i in range(L.NX):
-            s[i * W + c] = state0[r, i]
-        for i in range(L.NV):
-            vp[i * W + c] = vp0[r, i]
-        for i in range(4):
-            cmd[i * W + c] = state0[r, L.S_OMEGA + i]
-        for ch in range(L.NCHAN):
-            for i in range(L.NG):
-                ap_in[(AP.P_GAINS + ch * L.NG + i) * W + c] = gains[r, ch, i]
-        for i in range(4):
-            ap_in[(AP.P_ACCEL + i) * W + c] = accel[r, i]
-        for i in range(min(landing.shape[1] - 3, 3)):  # track scaler (guide_timed), if given
-            ap_in[(AP.P_TRACK + i) * W + c] = landing[r, 3 + i]
-        gs[c, G_LEG], gs[c, G_HOLD], gs[c, G_YAW] = 1.0, -1.0, yaw0[r]
-        lc[LC_KP * W + c], lc[LC_SPEED_SCALE * W + c] = gains[r, L.C_X, L.G_KP], landing[r, 2]
-        lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
-    dt_c = dt_s * ctrl_every
-    AP.filter_reciprocals(ap_in, dt_c, W)
-    wm = np.empty(3 * W)
-    for c in range(W):
-        for k in range(3):
-            wm[k * W + c] = wind_mean[run[c], k]
-    # The turbulence through a window (_wind_window); one row of zeros without turbulence.
-    n_turb = turb.shape[1]
-    tb = np.zeros((min(n_turb, WIND_WINDOW) + 1 if n_turb > 0 else 1, 3 * W))
-    # The window's first sample; int64 from the start, so that _wind_fill is compiled for
-    # int64 alone, not also for ``Literal[int](0)`` (one compile per lane count, test_cold_start).
-    i0 = np.int64(0)
-    _wind_fill(tb, turb, run, i0, W)
-    timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
-    legs = leg_table(route)
-    lb = np.empty(NLANE_BUF * W)
-    half = 0.5 * dt_s
-    sixth = dt_s / 6.0
-    n_left = 0
-    for c in range(W):
-        n_left += 1 if active[c] else 0
-    # The step count as int64 from the start: from ``n = 0`` numba's type inference first sees
-    # ``Literal[int](0)`` at the call of ``_finish`` and compiles it for that too (issue 15).
-    n = np.int64(0)
-    while n_left > 0:
-        t = n * dt_s
-        i_turb, f_turb = _wind_index(t, turb_dt, n_turb)
-        i0 = _wind_window(i_turb, i0, tb, turb, run, W)
-        _wind_step(i_turb - i0, f_turb, wm, tb, cmd, W)
-        if n % ctrl_every == 0:
-            for c in range(W):
-                if not active[c]:  # padding or finished: parked at its start
-                    for i in range(L.NX):
-                        s[i * W + c] = state0[run[c], i]
-            if timed:  # a timed route's setpoint at t, lane by lane
-                for c in range(W):
-                    guide_timed(route, gs[c], t, s[L.S_X * W + c], s[L.S_Y * W + c],
-                                s[L.S_Z * W + c], radius_m, ap_in, c, W)  # fmt: skip
-            else:  # the lookahead follower, across the lanes (engine.core.follow)
-                follow_lanes(route, legs, gs, s, ap_in, lc, lb, lookahead_m, radius_m, dt_c, W)
-            control(s, vp, ap_in, ap_mem, dt_c, W)
-            for i in range(4 * W):
-                cmd[i] = ap_mem[AP.M_OMEGA * W + i]
-        derivatives(s, vp, cmd, k1, trig, W)
-        _monitor(s, k1, vp, mon, t, dt_s, W)
-        due = n % out_every == 0 or n % L.K_EVERY == 0
+
+    def kernel(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> None:
+        state0, vp0, gains, wind_mean, turb, yaw0, accel, landing, max_steps = runs
+        route, lookahead_m, radius_m, turb_dt, dt_s, ctrl_every, out_every = flight
+        out, summary, shared, slot0 = outputs
+        n_runs = state0.shape[0]
+        run = np.empty(W, dtype=np.int64)  # the run each lane flies
+        active = np.zeros(W, dtype=np.bool_)
         for c in range(W):
-            if not active[c]:
-                continue
+            active[c] = r0 + c < n_runs
+            run[c] = r0 + c if active[c] else r0
+        s, tmp = np.empty(L.NX * W), np.empty(L.NX * W)
+        vp = np.empty(L.NV * W)
+        cmd = np.empty(7 * W)  # rotor speed commands (rows 0-3) and wind (rows 4-6)
+        n_ko = (L.NX + L.NA) * W
+        k1, k2, k3, k4 = np.empty(n_ko), np.empty(n_ko), np.empty(n_ko), np.empty(n_ko)
+        trig = np.empty(NTRIG * W)  # derivatives' scratch
+        ap_in = np.zeros(AP.NP * W)  # autopilot inputs and memory (engine.core.autopilot)
+        ap_mem = np.zeros(AP.NMEM * W)
+        gs = np.zeros((W, NGS))
+        mon = np.zeros(NMON * W)
+        mon[MON_VMIN * W : (MON_VMIN + 1) * W] = 1e300
+        mon[MON_T_CUTOFF * W : (MON_T_EMPTY + 1) * W] = -1.0
+        rows = np.zeros(W, dtype=np.int64)
+        lc = np.empty(NLC * W)  # per-lane guidance constants (engine.core.follow)
+        for c in range(W):
             r = run[c]
-            if not (due or mon[MON_ALERT * W + c] != 0.0 or gs[c, G_DONE] != 0.0
-                    or n >= max_steps[r]):  # fmt: skip
-                continue
-            status, reason = _step_failure(s, k1, vp, c, W)
-            if status < 0 and gs[c, G_DONE] != 0.0:
-                status = L.ST_COMPLETED
-            if status < 0 and n >= max_steps[r]:
-                status = L.ST_TIME_LIMIT
-            if n % L.K_EVERY == 0:
-                shared[slot0 + r] = t
-                if status < 0 and shared[L.K_CANCEL] != 0.0:
-                    status = L.ST_CANCELLED
-            if n % out_every == 0 or status >= 0:
-                _record(out[r], rows[c], t, s, k1, vp, cmd, c, W, gs[c, G_LEG])
-                rows[c] += 1
-            if status >= 0:
-                shared[slot0 + r] = t
-                _finish(summary[r], status, reason, t, rows[c], n, s, mon, c, W, gs[c, G_LEG])
-                active[c] = False
-                n_left -= 1
-        if n_left == 0:
-            break
-        for i in range(L.NX * W):
-            tmp[i] = s[i] + half * k1[i]
-        derivatives(tmp, vp, cmd, k2, trig, W)
-        for i in range(L.NX * W):
-            tmp[i] = s[i] + half * k2[i]
-        derivatives(tmp, vp, cmd, k3, trig, W)
-        for i in range(L.NX * W):
-            tmp[i] = s[i] + dt_s * k3[i]
-        derivatives(tmp, vp, cmd, k4, trig, W)
-        for i in range(L.NX * W):
-            s[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        n += 1
+            for i in range(L.NX):
+                s[i * W + c] = state0[r, i]
+            for i in range(L.NV):
+                vp[i * W + c] = vp0[r, i]
+            for i in range(4):
+                cmd[i * W + c] = state0[r, L.S_OMEGA + i]
+            for ch in range(L.NCHAN):
+                for i in range(L.NG):
+                    ap_in[(AP.P_GAINS + ch * L.NG + i) * W + c] = gains[r, ch, i]
+            for i in range(4):
+                ap_in[(AP.P_ACCEL + i) * W + c] = accel[r, i]
+            for i in range(min(landing.shape[1] - 3, 3)):  # track scaler (guide_timed), if given
+                ap_in[(AP.P_TRACK + i) * W + c] = landing[r, 3 + i]
+            gs[c, G_LEG], gs[c, G_HOLD], gs[c, G_YAW] = 1.0, -1.0, yaw0[r]
+            lc[LC_KP * W + c], lc[LC_SPEED_SCALE * W + c] = gains[r, L.C_X, L.G_KP], landing[r, 2]
+            lc[LC_LAND_BELOW * W + c], lc[LC_LAND_SPEED * W + c] = landing[r, 0], landing[r, 1]
+        dt_c = dt_s * ctrl_every
+        AP.filter_reciprocals(ap_in, dt_c, W)
+        wm = np.empty(3 * W)
+        for c in range(W):
+            for k in range(3):
+                wm[k * W + c] = wind_mean[run[c], k]
+        # The turbulence through a window (_wind_window); one row of zeros without turbulence.
+        n_turb = turb.shape[1]
+        tb = np.zeros((min(n_turb, WIND_WINDOW) + 1 if n_turb > 0 else 1, 3 * W))
+        # The window's first sample; int64 from the start, so that _wind_fill is compiled for
+        # int64 alone, not also for ``Literal[int](0)`` (one compile per lane count,
+        # test_cold_start).
+        i0 = np.int64(0)
+        _wind_fill(tb, turb, run, i0, W)
+        timed = route[0, L.R_T] == route[0, L.R_T]  # not NaN: a timed route
+        legs = leg_table(route)
+        lb = np.empty(NLANE_BUF * W)
+        half = 0.5 * dt_s
+        sixth = dt_s / 6.0
+        n_left = 0
+        for c in range(W):
+            n_left += 1 if active[c] else 0
+        # The step count as int64 from the start: from ``n = 0`` numba's type inference first sees
+        # ``Literal[int](0)`` at the call of ``_finish`` and compiles it for that too (issue 15).
+        n = np.int64(0)
+        while n_left > 0:
+            t = n * dt_s
+            i_turb, f_turb = _wind_index(t, turb_dt, n_turb)
+            i0 = _wind_window(i_turb, i0, tb, turb, run, W)
+            _wind_step(i_turb - i0, f_turb, wm, tb, cmd, W)
+            if n % ctrl_every == 0:
+                for c in range(W):
+                    if not active[c]:  # padding or finished: parked at its start
+                        for i in range(L.NX):
+                            s[i * W + c] = state0[run[c], i]
+                if timed:  # a timed route's setpoint at t, lane by lane
+                    for c in range(W):
+                        guide_timed(route, gs[c], t, s[L.S_X * W + c], s[L.S_Y * W + c],
+                                    s[L.S_Z * W + c], radius_m, ap_in, c, W)  # fmt: skip
+                else:  # the lookahead follower, across the lanes (engine.core.follow)
+                    follow_lanes(route, legs, gs, s, ap_in, lc, lb, lookahead_m, radius_m, dt_c, W)
+                control(s, vp, ap_in, ap_mem, dt_c, W)
+                for i in range(4 * W):
+                    cmd[i] = ap_mem[AP.M_OMEGA * W + i]
+            derivatives(s, vp, cmd, k1, trig, W)
+            _monitor(s, k1, vp, mon, t, dt_s, W)
+            due = n % out_every == 0 or n % L.K_EVERY == 0
+            for c in range(W):
+                if not active[c]:
+                    continue
+                r = run[c]
+                if not (due or mon[MON_ALERT * W + c] != 0.0 or gs[c, G_DONE] != 0.0
+                        or n >= max_steps[r]):  # fmt: skip
+                    continue
+                status, reason = _step_failure(s, k1, vp, c, W)
+                if status < 0 and gs[c, G_DONE] != 0.0:
+                    status = L.ST_COMPLETED
+                if status < 0 and n >= max_steps[r]:
+                    status = L.ST_TIME_LIMIT
+                if n % L.K_EVERY == 0:
+                    shared[slot0 + r] = t
+                    if status < 0 and shared[L.K_CANCEL] != 0.0:
+                        status = L.ST_CANCELLED
+                if n % out_every == 0 or status >= 0:
+                    _record(out[r], rows[c], t, s, k1, vp, cmd, c, W, gs[c, G_LEG])
+                    rows[c] += 1
+                if status >= 0:
+                    shared[slot0 + r] = t
+                    _finish(summary[r], status, reason, t, rows[c], n, s, mon, c, W, gs[c, G_LEG])
+                    active[c] = False
+                    n_left -= 1
+            if n_left == 0:
+                break
+            for i in range(L.NX * W):
+                tmp[i] = s[i] + half * k1[i]
+            derivatives(tmp, vp, cmd, k2, trig, W)
+            for i in range(L.NX * W):
+                tmp[i] = s[i] + half * k2[i]
+            derivatives(tmp, vp, cmd, k3, trig, W)
+            for i in range(L.NX * W):
+                tmp[i] = s[i] + dt_s * k3[i]
+            derivatives(tmp, vp, cmd, k4, trig, W)
+            for i in range(L.NX * W):
+                s[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            n += 1
+
+    kernel.__name__ = kernel.__qualname__ = name
+    return njit(kernel)
 
 
-@njit
-def fly(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> None:
-    """Fly run ``r0`` alone (:func:`simulate_kernel` with one lane).
-
-    Python calls this entry point, :func:`fly_quad` and :func:`fly_block`, not
-    :func:`simulate_kernel`: the lane count is a literal here, resolved once at compile time
-    rather than at every call.
-    """
-    simulate_kernel(runs, flight, outputs, r0, 1)
-
-
-@njit
-def fly_block(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> None:
-    """Fly runs ``r0 .. r0 + LANES - 1`` side by side (:func:`simulate_kernel`, LANES lanes)."""
-    simulate_kernel(runs, flight, outputs, r0, LANES)
-
-
-@njit
-def fly_quad(runs: RunArrays, flight: FlightConfig, outputs: Outputs, r0: int) -> None:
-    """Fly runs ``r0 .. r0 + QUAD_LANES - 1`` side by side (:func:`simulate_kernel`,
-    :data:`QUAD_LANES` lanes): the runs left over from the 16-lane blocks."""
-    simulate_kernel(runs, flight, outputs, r0, QUAD_LANES)
+#: Fly run ``r0`` alone (:func:`lanes_kernel` with one lane).
+fly = lanes_kernel(1, "fly")
+#: Fly runs ``r0 .. r0 + LANES - 1`` side by side (:func:`lanes_kernel`, :data:`LANES` lanes).
+fly_block = lanes_kernel(LANES, "fly_block")
+#: Fly runs ``r0 .. r0 + QUAD_LANES - 1`` side by side (:func:`lanes_kernel`,
+#: :data:`QUAD_LANES` lanes): the runs left over from the 16-lane blocks.
+fly_quad = lanes_kernel(QUAD_LANES, "fly_quad")

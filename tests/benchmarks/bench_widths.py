@@ -12,7 +12,7 @@ is the median (and best) CPU time of a round's 16 runs per lane-step, and its ra
     .venv/bin/python tests/benchmarks/bench_widths.py --widths 16,24,32 --runs 96 --rounds 7
 
 Widths other than this checkout's entry points (``fly`` W = 1, ``fly_quad``, ``fly_block``)
-are compiled here as throwaway entry points around ``engine.core.loop.simulate_kernel``.
+are compiled here as throwaway entry points (``engine.core.loop.lanes_kernel``).
 """
 
 from __future__ import annotations
@@ -35,39 +35,14 @@ for _arg in sys.argv:  # --llvm="-opt ...": process-wide, before the first compi
 
 from ab_inproc import block_args  # noqa: E402
 
-from engine._jit import njit  # noqa: E402
 from engine.core import loop  # noqa: E402
-
-
-@njit
-def _fly2(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
-    loop.simulate_kernel(runs, flight, outputs, r0, 2)
-
-
-@njit
-def _fly4(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
-    loop.simulate_kernel(runs, flight, outputs, r0, 4)
-
-
-@njit
-def _fly8(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
-    loop.simulate_kernel(runs, flight, outputs, r0, 8)
-
-
-@njit
-def _fly24(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
-    loop.simulate_kernel(runs, flight, outputs, r0, 24)
-
-
-@njit
-def _fly32(runs, flight, outputs, r0):  # type: ignore[no-untyped-def]
-    loop.simulate_kernel(runs, flight, outputs, r0, 32)
 
 
 def kernels() -> dict[int, object]:
     """The entry point per width: the checkout's where it has one."""
-    found: dict[int, object] = {1: loop.fly, 2: _fly2, 4: _fly4, 8: _fly8, 16: loop.fly_block,
-                                24: _fly24, 32: _fly32}  # fmt: skip
+    found: dict[int, object] = {1: loop.fly, 16: loop.fly_block}
+    for w in (2, 4, 8, 24, 32):  # throwaway entry points (this checkout's: a literal W)
+        found[w] = loop.lanes_kernel(w, f"fly{w}")
     quad = getattr(loop, "fly_quad", None)
     if quad is not None:
         found[getattr(loop, "QUAD_LANES", 4)] = quad
