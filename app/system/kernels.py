@@ -49,10 +49,11 @@ MARKER = "mission-energy-warm"
 
 #: How long the first compile takes when no full compile was measured on this machine yet (s).
 #: An estimate from the parallel warm-up (``app.system.warmup``) into an empty cache on the
-#: 2-core CI machine, 2026-12-17: 27.0 s idle (load 0.6, a fresh clone's first ``serve``, its
-#: log), 28-37 s at load 1-2 (docs/benchmarks.md), 81.7 s at load 2.5-3.5
-#: (``tests/app/test_cold_start.py``); 40 s for a machine about as busy as this one usually is.
-DEFAULT_COMPILE_S = 40.0
+#: 2-core CI machine: on 2026-12-18, with numba compiling in a roomy frame (``engine._jit``),
+#: a fresh clone's first ``serve`` logged "kernels compiled in" 15.5-19.4 s at load 1.4-2.1
+#: (docs/benchmarks.md, Session 19); busier machines took up to twice as long before. 25 s
+#: for a machine about as busy as this one usually is.
+DEFAULT_COMPILE_S = 25.0
 
 #: The lock file of a cache folder, the one ``engine._jit`` takes around numba's index saves:
 #: the marker's read-modify-write (:func:`record_later`) holds it too.
