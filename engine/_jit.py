@@ -35,7 +35,7 @@ from typing import Any, TypeVar, cast
 
 import llvmlite.binding as llvm
 import numba
-from numba.core import caching, codegen
+from numba.core import caching, codegen, sigutils
 from numba.core.dispatcher import Dispatcher
 from numba.core.registry import cpu_target
 
@@ -195,7 +195,10 @@ with contextlib.suppress(AttributeError, TypeError, ValueError):  # an interpret
 
 def _roomy_compile(self: Dispatcher, sig: Any) -> Any:
     """Numba's ``Dispatcher.compile``; the outermost one of a thread in a roomy frame."""
-    if not ROOMY_COMPILE or getattr(_roomy, "inside", False):  # or a callee's, inside it
+    args, _ = sigutils.normalize_signature(sig)  # type: ignore[no-untyped-call]
+    if not ROOMY_COMPILE or getattr(_roomy, "inside", False) or tuple(args) in self.overloads:
+        # Numba's own: switched off, a callee's compile (inside the roomy frame already), or a
+        # signature this dispatcher has (0.02 ms; a roomy frame costs ~0.45 ms to set up).
         return _dispatcher_compile(self, sig)
     _roomy.inside = True
     try:
