@@ -168,12 +168,12 @@ if getattr(codegen.CPUCodeLibrary._optimize_final_module, "__name__", "") != "_i
 #: inside its type inference), so its calls cross chunk boundaries back and forth: a first
 #: compile of the single-run kernels mapped and unmapped a 16 KiB chunk 101 082 times (``strace
 #: -c``), and its page faults made 3-4 s of system time of a ~20 s compile (``os.times()``; the
-#: 16-lane block's group 18.9-21.7 s of CPU against 14.5-16.6 s without, alternately,
-#: docs/performance.md §6). A compile begun from Python therefore runs inside one frame with
-#: :data:`ROOMY_FRAME_SLOTS` unused local slots (8 bytes each, never read): CPython gives that
-#: frame a chunk of its own, the next power of two above its size (1 MiB), and the compiler's
-#: frames fit in the rest of it. Nothing else changes: the same compiles, the same machine code.
-#: ``ROOMY_COMPILE = False`` (before a compile) compiles as numba does, for an A/B.
+#: 16-lane block's group took 18.9-21.7 s of CPU so and 14.5-16.6 s in the roomy frame below,
+#: alternately, docs/performance.md §6). A compile begun from Python therefore runs inside one
+#: frame with :data:`ROOMY_FRAME_SLOTS` unused local slots (8 bytes each, never read): CPython
+#: gives that frame a chunk of its own, the next power of two above its size (1 MiB), and the
+#: compiler's frames fit in the rest of it. Nothing else changes: the same compiles, the same
+#: machine code. ``ROOMY_COMPILE = False`` (before a compile) compiles as numba does, for an A/B.
 ROOMY_COMPILE = True
 ROOMY_FRAME_SLOTS = 65536
 _roomy = threading.local()
