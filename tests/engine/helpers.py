@@ -46,3 +46,9 @@ def fresh_compile(script: str, arg: str, cache_dir: Path) -> dict[str, Any]:
                           text=True, timeout=300, check=True)  # fmt: skip
     out: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
     return out
+
+
+def fresh_compile_on_off(script: str, folder: Path) -> dict[bool, dict[str, Any]]:
+    """:func:`fresh_compile` of ``script`` with its switch on (``"1"``) and off (``"0"``), each
+    in a cache folder of its own under ``folder``: the result per setting."""
+    return {on: fresh_compile(script, "1" if on else "0", folder / str(on)) for on in (True, False)}

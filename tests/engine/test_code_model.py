@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 
-from tests.engine.helpers import fresh_compile
+from tests.engine.helpers import fresh_compile_on_off
 
 pytestmark = pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"),
                                 reason="numba's large JIT code model is x86-64's")  # fmt: skip
@@ -44,8 +44,7 @@ print(json.dumps({"movabs": asm.count("movabs"), "rip": asm.count("(%rip)"),
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory: pytest.TempPathFactory) -> dict[bool, dict[str, Any]]:
     folder = tmp_path_factory.mktemp("code_model")
-    return {small: fresh_compile(SCRIPT, "1" if small else "0", folder / str(small))
-            for small in (True, False)}  # fmt: skip
+    return fresh_compile_on_off(SCRIPT, folder)
 
 
 def test_constants_are_rip_relative_in_the_small_code_model(

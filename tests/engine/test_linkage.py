@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 
-from tests.engine.helpers import fresh_compile
+from tests.engine.helpers import fresh_compile_on_off
 
 SCRIPT = """
 import hashlib, json, sys
@@ -37,8 +37,7 @@ print(json.dumps({"plt_calls": sum("@PLT" in line for line in calls),
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory: pytest.TempPathFactory) -> dict[bool, dict[str, Any]]:
     folder = tmp_path_factory.mktemp("linkage")
-    return {internal: fresh_compile(SCRIPT, "1" if internal else "0", folder / str(internal))
-            for internal in (True, False)}  # fmt: skip
+    return fresh_compile_on_off(SCRIPT, folder)
 
 
 def test_callees_are_called_directly_and_give_the_same_bits(

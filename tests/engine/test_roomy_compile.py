@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from tests.engine.helpers import fresh_compile
+from tests.engine.helpers import fresh_compile_on_off
 
 SCRIPT = """
 import hashlib, json, resource, sys, threading
@@ -58,8 +58,7 @@ print(json.dumps({"faults": faults, "slots": Frames.seen[:in_thread],
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory: pytest.TempPathFactory) -> dict[bool, dict[str, Any]]:
     folder = tmp_path_factory.mktemp("roomy")
-    return {roomy: fresh_compile(SCRIPT, "1" if roomy else "0", folder / str(roomy))
-            for roomy in (True, False)}  # fmt: skip
+    return fresh_compile_on_off(SCRIPT, folder)
 
 
 def test_every_compile_runs_in_the_roomy_frame(compiled: dict[bool, dict[str, Any]]) -> None:
