@@ -83,7 +83,7 @@ def service_run(runs: int, dt_values: list[float], workers: int) -> dict[float, 
             "monte_carlo": {"runs": runs, "scenario": SCENARIO.name}}  # fmt: skip
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        proc, url = _start(Path(tmp), workers=workers)
+        proc, url, _ = _start(Path(tmp), workers=workers)
         try:
             with Client(url, timeout_s=600.0) as api:
                 for dt_s in dt_values:

@@ -28,6 +28,7 @@ tests/benchmarks/bench_service.py -s``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -69,14 +70,18 @@ def _start(data_dir: Path, workers: int,
     )  # fmt: skip
     url = f"http://127.0.0.1:{port}"
     with Client(url, timeout_s=5.0) as api:
-        while time.perf_counter() - t0 < 600.0:
+        while time.perf_counter() - t0 < 600.0 and proc.poll() is None:
             try:
                 if api.ready()["status"] == "ready":
                     return proc, url, time.perf_counter() - t0
             except Exception:
                 time.sleep(0.1)
-    os.killpg(proc.pid, signal.SIGKILL)
-    raise RuntimeError("server did not become ready")
+    status = proc.poll()
+    with contextlib.suppress(ProcessLookupError):  # its workers too (a session of its own)
+        os.killpg(proc.pid, signal.SIGKILL)
+    if status is not None:
+        raise RuntimeError(f"server exited with status {status} before it was ready")
+    raise RuntimeError("server did not become ready in 600 s")
 
 
 def _stop(proc: subprocess.Popen[bytes]) -> None:
