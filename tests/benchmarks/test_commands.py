@@ -70,3 +70,19 @@ def test_bench_service_json_gives_the_start_times(tmp_path: Path) -> None:
     assert figures["cold_start_cpu_s"] > figures["warm_start_cpu_s"]
     assert figures["http_s"] > figures["engine_s"]
     assert figures["cpus"] >= 1 and len(figures["load_average"]) == 3
+
+
+def test_targets_counts_the_rounds_that_met_each_target() -> None:
+    import targets  # tests/benchmarks/targets.py: this folder is on sys.path under pytest
+
+    good = {"load_before": 0.5, "load_after": 0.7, "mc100_dt1ms_s": 9.1, "mc100_fast_s": 1.2,
+            "long_mission_s": 0.55, "fast_mission_s": 0.067, "cold_start_ready_s": 20.0,
+            "warm_start_ready_s": 3.0, "energy_j": targets.ENERGY_J}  # fmt: skip
+    slow = {**good, "fast_mission_s": 0.0701, "mc100_dt1ms_s": 10.0}
+    summary = targets.summarise([good, slow])
+    met = {t["key"]: t["met"] for t in summary["targets"]}
+    assert met == {"mc100_dt1ms_s": 2, "mc100_fast_s": 2, "long_mission_s": 2, "fast_mission_s": 1,
+                   "cold_start_ready_s": 2, "warm_start_ready_s": 2}  # fmt: skip
+    assert summary["energy_unchanged_9_digits"]
+    moved = {**good, "energy_j": targets.ENERGY_J * (1 + 2e-9)}
+    assert not targets.summarise([good, moved])["energy_unchanged_9_digits"]

@@ -1,0 +1,110 @@
+"""Issue 15's targets, each checked by its benchmark, in rounds: one command for all of them.
+
+Each round runs, one after another in processes of their own (nothing else should run):
+
+* ``bench_engine.py --json --repeat 5``: one long survey on one core, best wall of 5, at
+  dt = 1 ms (target 0.6 s) and at the fast step (0.07 s), and its energy (unchanged to 9
+  digits: :data:`ENERGY_J`);
+* ``bench_montecarlo.py --json --skip-service``: 100 disturbed long surveys on 2 threads, wall,
+  at 1 ms (10 s) and at the fast step (1.5 s);
+* ``bench_service.py --json --start-only``: ``serve`` to ``/ready`` 200 with 2 workers on an
+  empty numba cache (30 s), then on the cache it filled (5 s).
+
+It prints a table (or ``--json``): every figure of every round against its target, how many
+rounds met it, and the load averages around each round. Run ``python
+tests/benchmarks/targets.py [--rounds 3] [--json]``. A fresh clone's first ``serve``, with no
+``__pycache__`` either, is ``tests/benchmarks/fresh_serve.sh``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+
+#: (figure, the command's key, target: at most, unit), in the issue's order.
+TARGETS = (
+    ("100 runs at 1 ms, 2 threads", "mc100_dt1ms_s", 10.0, "s"),
+    ("100 runs at the fast step", "mc100_fast_s", 1.5, "s"),
+    ("one long survey at 1 ms", "long_mission_s", 0.6, "s"),
+    ("one long survey, fast step", "fast_mission_s", 0.07, "s"),
+    ("serve to /ready, empty cache", "cold_start_ready_s", 30.0, "s"),
+    ("serve to /ready, cached", "warm_start_ready_s", 5.0, "s"),
+)
+#: The long survey's energy at dt = 1 ms (J) since the energy model of Session 18
+#: (docs/performance.md: ``ab_bits.py --full``); the issue asks for it unchanged to 9 digits.
+ENERGY_J = 537063.0761808676
+
+COMMANDS = (
+    ("bench_engine.py", "--json", "--repeat", "5"),
+    ("bench_montecarlo.py", "--json", "--skip-service"),
+    ("bench_service.py", "--json", "--start-only"),
+)
+
+
+def _run(script: str, *args: str) -> dict[str, Any]:
+    """One benchmark command's JSON (its last line of output)."""
+    done = subprocess.run([sys.executable, str(HERE / script), *args], cwd=ROOT,
+                          stdout=subprocess.PIPE, text=True, check=True)  # fmt: skip
+    figures: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    return figures
+
+
+def one_round() -> dict[str, Any]:
+    """Every command once; their figures merged, with the load average before and after."""
+    figures: dict[str, Any] = {"load_before": round(os.getloadavg()[0], 2)}
+    for script, *args in COMMANDS:
+        figures.update(_run(script, *args))
+    figures["load_after"] = round(os.getloadavg()[0], 2)
+    return figures
+
+
+def summarise(rounds: list[dict[str, Any]]) -> dict[str, Any]:
+    """Each target's values over the rounds and how many met it; the energy check."""
+    loads = [(r["load_before"], r["load_after"]) for r in rounds]
+    out: dict[str, Any] = {"targets": [], "rounds": len(rounds), "load": loads}
+    for label, key, limit, unit in TARGETS:
+        values = [float(r[key]) for r in rounds]
+        met = sum(v <= limit for v in values)
+        out["targets"].append({"figure": label, "key": key, "target": limit, "unit": unit,
+                               "values": values, "met": met})  # fmt: skip
+    energies = [float(r["energy_j"]) for r in rounds]
+    out["energy_j"] = energies
+    out["energy_unchanged_9_digits"] = all(f"{e:.9g}" == f"{ENERGY_J:.9g}" for e in energies)
+    return out
+
+
+def _print(summary: dict[str, Any]) -> None:
+    n = summary["rounds"]
+    loads = ", ".join(f"{a:.2f}->{b:.2f}" for a, b in summary["load"])
+    print(f"issue 15 targets, {n} round(s), load average per round {loads}")
+    for t in summary["targets"]:
+        values = ", ".join(f"{v:.4g}" for v in t["values"])
+        print(f"  {t['figure']:30s} <= {t['target']:g} {t['unit']}: {values}"
+              f"  (met {t['met']}/{n})")  # fmt: skip
+    same = "yes" if summary["energy_unchanged_9_digits"] else "NO"
+    print(f"  long survey energy {ENERGY_J:.9g} J to 9 digits: {same}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    rounds = [one_round() for _ in range(args.rounds)]
+    summary = summarise(rounds)
+    if args.json:
+        print(json.dumps({**summary, "figures": rounds}))
+    else:
+        _print(summary)
+
+
+if __name__ == "__main__":
+    main()
