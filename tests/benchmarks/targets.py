@@ -23,6 +23,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -49,11 +50,19 @@ COMMANDS = (
 )
 
 
-def _run(script: str, *args: str) -> dict[str, Any]:
-    """One benchmark command's JSON (its last line of output)."""
-    done = subprocess.run([sys.executable, str(HERE / script), *args], cwd=ROOT,
-                          stdout=subprocess.PIPE, text=True, check=True)  # fmt: skip
-    figures: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+def run_json(script: str, *args: str, timeout_s: float = 900.0) -> dict[str, Any]:
+    """Run ``tests/benchmarks/SCRIPT ARGS`` from the repository root and return its JSON (the
+    last line it prints); :class:`RuntimeError` with the end of its stderr if it fails.
+
+    Its output goes to files, not pipes: a server the script failed to stop would hold a pipe
+    open, and the caller would wait for that server rather than see the script's error."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        done = subprocess.run([sys.executable, str(HERE / script), *args], cwd=ROOT,
+                              stdout=out, stderr=err, timeout=timeout_s)  # fmt: skip
+        out.seek(0), err.seek(0)
+        if done.returncode != 0:
+            raise RuntimeError(f"{script} exited with {done.returncode}:\n{err.read()[-3000:]}")
+        figures: dict[str, Any] = json.loads(out.read().strip().splitlines()[-1])
     return figures
 
 
@@ -61,7 +70,7 @@ def one_round() -> dict[str, Any]:
     """Every command once; their figures merged, with the load average before and after."""
     figures: dict[str, Any] = {"load_before": round(os.getloadavg()[0], 2)}
     for script, *args in COMMANDS:
-        figures.update(_run(script, *args))
+        figures.update(run_json(script, *args))
     figures["load_after"] = round(os.getloadavg()[0], 2)
     return figures
 

@@ -10,34 +10,13 @@ target: machines are noisy (docs/benchmarks.md).
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 from typing import Any
 
 import pytest
+import targets  # tests/benchmarks/targets.py: pytest puts this folder on sys.path
 
 pytestmark = pytest.mark.slow
-
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent.parent
-
-
-def _run_json(tmp: Path, script: str, *args: str, timeout_s: float = 600.0) -> dict[str, Any]:
-    """Run ``tests/benchmarks/SCRIPT ARGS`` from the repository root; its last stdout line,
-    parsed (the scripts print one JSON object with ``--json``).
-
-    Its output goes to files, not pipes: a server the script failed to stop would hold a pipe
-    open, and the test would wait for it rather than report the script's error."""
-    out, err = tmp / "stdout", tmp / "stderr"
-    with out.open("w") as stdout, err.open("w") as stderr:
-        done = subprocess.run([sys.executable, str(HERE / script), *args], cwd=ROOT,
-                              stdout=stdout, stderr=stderr, timeout=timeout_s)  # fmt: skip
-    assert done.returncode == 0, err.read_text()[-3000:]
-    figures: dict[str, Any] = json.loads(out.read_text().strip().splitlines()[-1])
-    return figures
 
 
 def _positive(figures: dict[str, Any], *names: str) -> None:
@@ -46,8 +25,8 @@ def _positive(figures: dict[str, Any], *names: str) -> None:
         assert isinstance(value, float) and math.isfinite(value) and value > 0.0, (name, value)
 
 
-def test_bench_montecarlo_json_gives_the_issue_figures(tmp_path: Path) -> None:
-    figures = _run_json(tmp_path, "bench_montecarlo.py", "--runs", "2", "--json")
+def test_bench_montecarlo_json_gives_the_issue_figures() -> None:
+    figures = targets.run_json("bench_montecarlo.py", "--runs", "2", "--json")
     _positive(figures, "mc100_dt1ms_s", "mc100_fast_s", "ns_per_run_step", "peak_rss_10ms_mib")
     assert figures["runs"] == 2 and figures["threads"] == 2
     assert figures["load_average"] >= 0.0
@@ -55,15 +34,14 @@ def test_bench_montecarlo_json_gives_the_issue_figures(tmp_path: Path) -> None:
     assert 2.0e6 < figures["engine_1ms"]["run_steps"] < 2.6e6
     # The same runs through a real server: submitted, flown by its workers, results read back.
     service = figures["service"]["0.01"]
-    assert service["wall_s"] > service["engine_s"] > 0.0
-    assert service["chunks"] >= 1
-    # The engine and the service fly the same runs: the engine's mean energy is the
-    # long survey's (~540 kJ, docs/benchmarks.md).
+    # (engine_s sums the chunks' engine time over the workers: it may exceed the wall time.)
+    assert service["wall_s"] > 0.0 and service["engine_s"] > 0.0 and service["chunks"] >= 1
+    # The runs flown are the long survey's: ~540 kJ each (docs/benchmarks.md).
     assert 4.5e5 < figures["engine_10ms"]["energy_mean_j"] < 6.5e5
 
 
-def test_bench_service_json_gives_the_start_times(tmp_path: Path) -> None:
-    figures = _run_json(tmp_path, "bench_service.py", "--json", "--repeats", "1", "--jobs", "2")
+def test_bench_service_json_gives_the_start_times() -> None:
+    figures = targets.run_json("bench_service.py", "--json", "--repeats", "1", "--jobs", "2")
     _positive(figures, "cold_start_ready_s", "warm_start_ready_s", "engine_s", "http_s",
               "jobs_per_s", "cancel_to_next_s")  # fmt: skip
     # The cold start compiled into an empty cache, the warm one loaded what it wrote.
@@ -73,8 +51,6 @@ def test_bench_service_json_gives_the_start_times(tmp_path: Path) -> None:
 
 
 def test_targets_counts_the_rounds_that_met_each_target() -> None:
-    import targets  # tests/benchmarks/targets.py: this folder is on sys.path under pytest
-
     good = {"load_before": 0.5, "load_after": 0.7, "mc100_dt1ms_s": 9.1, "mc100_fast_s": 1.2,
             "long_mission_s": 0.55, "fast_mission_s": 0.067, "cold_start_ready_s": 20.0,
             "warm_start_ready_s": 3.0, "energy_j": targets.ENERGY_J}  # fmt: skip
