@@ -181,9 +181,12 @@ def test_first_start_compiles_once_and_says_so(
     detail = f"compiling kernels in {n_compilers} process{plural} (first start; about"
     assert any(b["phase"] == "compiling_kernels" and detail in b["detail"]
                for b in not_ready), not_ready  # fmt: skip
-    n_groups = len(warmup.GROUPS)  # and how far it got, while the others still compile
-    assert any(b["detail"].endswith(f"; 1 of {n_groups} groups compiled")
-               for b in not_ready), not_ready  # fmt: skip
+    # And how far it got, while the others still compile: some group done, not all. (Not "1
+    # of 3" in particular: the single-run group's process then compiles the small open-loop
+    # group, so "1 of 3" may last less than one poll; seen once in Session 20's full run.)
+    n_groups = len(warmup.GROUPS)
+    partial = {f"; {k} of {n_groups} groups compiled" for k in range(1, n_groups)}
+    assert any(b["detail"].endswith(tuple(partial)) for b in not_ready), not_ready
 
     compiling = log.index(detail)
     assert compiling < log.index("workers ready in"), log
