@@ -182,8 +182,9 @@ def test_first_start_compiles_once_and_says_so(
     assert any(b["phase"] == "compiling_kernels" and detail in b["detail"]
                for b in not_ready), not_ready  # fmt: skip
     # And how far it got, while the others still compile: some group done, not all. (Not "1
-    # of 3" in particular: the single-run group's process then compiles the small open-loop
-    # group, so "1 of 3" may last less than one poll; seen once in Session 20's full run.)
+    # of 3" in particular: the block and single-run groups, compiled side by side, may end
+    # within one 0.2 s poll of each other (14.0 and 14.3 s after the executor's start in a
+    # fresh_serve.sh run); "2 of 3" then lasts while the open-loop group compiles, ~1.4 s.)
     n_groups = len(warmup.GROUPS)
     partial = {f"; {k} of {n_groups} groups compiled" for k in range(1, n_groups)}
     assert any(b["detail"].endswith(tuple(partial)) for b in not_ready), not_ready
