@@ -47,6 +47,7 @@ from bench_service import _start, _stop  # the script's folder is on sys.path
 
 from app.client import Client
 from engine.api import FAST_OPTIONS, SimOptions
+from engine.core.loop import LANES, QUAD_LANES
 from engine.mcstats import describe
 from engine.montecarlo import run_monte_carlo
 from engine.presets import M690A
@@ -103,7 +104,10 @@ def service_run(runs: int, dt_values: list[float], workers: int) -> dict[float, 
 def measure(runs: int, threads: int, full: bool, service: bool,
             service_full: bool) -> dict[str, object]:  # fmt: skip
     """All figures."""
-    engine_run(2, 0.01, threads)  # compile or load the kernels, warm this process
+    # Compile or load the kernels, warm this process: 20 runs fly one 16-lane block and one
+    # 4-lane call, the kernels that 100 runs fly (engine.workplan.plan_counts); 2 runs fly
+    # two single runs, and the timed call then also loaded the block kernels from the cache.
+    engine_run(min(runs, LANES + QUAD_LANES), 0.01, threads)
     load_before = os.getloadavg()[0]
     figures: dict[str, object] = {"runs": runs, "threads": threads, "cpus": os.cpu_count(),
                                   "load_before": load_before}  # fmt: skip

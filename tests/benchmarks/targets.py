@@ -8,7 +8,11 @@ Each round runs, one after another in processes of their own (nothing else shoul
 * ``bench_montecarlo.py --json --skip-service``: 100 disturbed long surveys on 2 threads, wall,
   at 1 ms (10 s) and at the fast step (1.5 s);
 * ``bench_service.py --json --start-only``: ``serve`` to ``/ready`` 200 with 2 workers on an
-  empty numba cache (30 s), then on the cache it filled (5 s).
+  empty numba cache (30 s), then on the cache it filled (5 s);
+
+and ``probe.py --json`` before and after them: the core's speed on a loop that never changes
+(its clock estimate, ``clock_ghz``), so that a round slower than the others shows whether the
+machine or the code was slower.
 
 It prints a table (or ``--json``): every figure of every round against its target, how many
 rounds met it, and the load averages around each round. Run ``python
@@ -69,8 +73,10 @@ def run_json(script: str, *args: str, timeout_s: float = 900.0) -> dict[str, Any
 def one_round() -> dict[str, Any]:
     """Every command once; their figures merged, with the load average before and after."""
     figures: dict[str, Any] = {"load_before": round(os.getloadavg()[0], 2)}
+    figures["probe_before"] = run_json("probe.py", "--json")
     for script, *args in COMMANDS:
         figures.update(run_json(script, *args))
+    figures["probe_after"] = run_json("probe.py", "--json")
     figures["load_after"] = round(os.getloadavg()[0], 2)
     return figures
 
@@ -78,7 +84,9 @@ def one_round() -> dict[str, Any]:
 def summarise(rounds: list[dict[str, Any]]) -> dict[str, Any]:
     """Each target's values over the rounds and how many met it; the energy check."""
     loads = [(r["load_before"], r["load_after"]) for r in rounds]
-    out: dict[str, Any] = {"targets": [], "rounds": len(rounds), "load": loads}
+    clocks = [(r["probe_before"]["clock_ghz"], r["probe_after"]["clock_ghz"]) for r in rounds]
+    out: dict[str, Any] = {"targets": [], "rounds": len(rounds), "load": loads,
+                           "clock_ghz": clocks}  # fmt: skip
     for label, key, limit, unit in TARGETS:
         values = [float(r[key]) for r in rounds]
         met = sum(v <= limit for v in values)
@@ -93,7 +101,9 @@ def summarise(rounds: list[dict[str, Any]]) -> dict[str, Any]:
 def _print(summary: dict[str, Any]) -> None:
     n = summary["rounds"]
     loads = ", ".join(f"{a:.2f}->{b:.2f}" for a, b in summary["load"])
+    clocks = ", ".join(f"{a:.2f}->{b:.2f}" for a, b in summary["clock_ghz"])
     print(f"issue 15 targets, {n} round(s), load average per round {loads}")
+    print(f"  the core's clock by probe.py (GHz, an estimate) per round {clocks}")
     for t in summary["targets"]:
         values = ", ".join(f"{v:.4g}" for v in t["values"])
         print(f"  {t['figure']:30s} <= {t['target']:g} {t['unit']}: {values}"

@@ -53,12 +53,23 @@ def test_bench_service_json_gives_the_start_times() -> None:
 def test_targets_counts_the_rounds_that_met_each_target() -> None:
     good = {"load_before": 0.5, "load_after": 0.7, "mc100_dt1ms_s": 9.1, "mc100_fast_s": 1.2,
             "long_mission_s": 0.55, "fast_mission_s": 0.067, "cold_start_ready_s": 20.0,
-            "warm_start_ready_s": 3.0, "energy_j": targets.ENERGY_J}  # fmt: skip
-    slow = {**good, "fast_mission_s": 0.0701, "mc100_dt1ms_s": 10.0}
+            "warm_start_ready_s": 3.0, "energy_j": targets.ENERGY_J,
+            "probe_before": {"clock_ghz": 3.2}, "probe_after": {"clock_ghz": 3.1}}  # fmt: skip
+    slow = {**good, "fast_mission_s": 0.0701, "mc100_dt1ms_s": 10.0,
+            "probe_before": {"clock_ghz": 2.6}}  # fmt: skip
     summary = targets.summarise([good, slow])
+    assert summary["clock_ghz"] == [(3.2, 3.1), (2.6, 3.1)]
     met = {t["key"]: t["met"] for t in summary["targets"]}
     assert met == {"mc100_dt1ms_s": 2, "mc100_fast_s": 2, "long_mission_s": 2, "fast_mission_s": 1,
                    "cold_start_ready_s": 2, "warm_start_ready_s": 2}  # fmt: skip
     assert summary["energy_unchanged_9_digits"]
     moved = {**good, "energy_j": targets.ENERGY_J * (1 + 2e-9)}
     assert not targets.summarise([good, moved])["energy_unchanged_9_digits"]
+
+
+def test_probe_times_its_fixed_loops() -> None:
+    figures = targets.run_json("probe.py", "--json", "--repeats", "1")
+    _positive(figures, "chain_ns", "clock_ghz", "spread_ns")
+    # A dependent fma is 4 cycles: 0.5-5 GHz is any CPU this runs on; the eight chains overlap.
+    assert 0.5 < figures["clock_ghz"] < 5.0
+    assert figures["spread_ns"] < figures["chain_ns"]
