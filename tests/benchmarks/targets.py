@@ -82,7 +82,8 @@ def one_round() -> dict[str, Any]:
 
 
 def summarise(rounds: list[dict[str, Any]]) -> dict[str, Any]:
-    """Each target's values over the rounds and how many met it; the energy check."""
+    """Each target's values over the rounds and how many met it, how many rounds met them all;
+    the energy check."""
     loads = [(r["load_before"], r["load_after"]) for r in rounds]
     clocks = [(r["probe_before"]["clock_ghz"], r["probe_after"]["clock_ghz"]) for r in rounds]
     out: dict[str, Any] = {"targets": [], "rounds": len(rounds), "load": loads,
@@ -92,6 +93,8 @@ def summarise(rounds: list[dict[str, Any]]) -> dict[str, Any]:
         met = sum(v <= limit for v in values)
         out["targets"].append({"figure": label, "key": key, "target": limit, "unit": unit,
                                "values": values, "met": met})  # fmt: skip
+    out["all_met"] = sum(all(float(r[key]) <= limit for _, key, limit, _ in TARGETS)
+                         for r in rounds)  # fmt: skip
     energies = [float(r["energy_j"]) for r in rounds]
     out["energy_j"] = energies
     out["energy_unchanged_9_digits"] = all(f"{e:.9g}" == f"{ENERGY_J:.9g}" for e in energies)
@@ -108,6 +111,7 @@ def _print(summary: dict[str, Any]) -> None:
         values = ", ".join(f"{v:.4g}" for v in t["values"])
         print(f"  {t['figure']:30s} <= {t['target']:g} {t['unit']}: {values}"
               f"  (met {t['met']}/{n})")  # fmt: skip
+    print(f"  rounds that met all six: {summary['all_met']}/{n}")
     same = "yes" if summary["energy_unchanged_9_digits"] else "NO"
     print(f"  long survey energy {ENERGY_J:.9g} J to 9 digits: {same}")
 

@@ -59,6 +59,7 @@ def test_targets_counts_the_rounds_that_met_each_target() -> None:
             "probe_before": {"clock_ghz": 2.6}}  # fmt: skip
     summary = targets.summarise([good, slow])
     assert summary["clock_ghz"] == [(3.2, 3.1), (2.6, 3.1)]
+    assert summary["all_met"] == 1
     met = {t["key"]: t["met"] for t in summary["targets"]}
     assert met == {"mc100_dt1ms_s": 2, "mc100_fast_s": 2, "long_mission_s": 2, "fast_mission_s": 1,
                    "cold_start_ready_s": 2, "warm_start_ready_s": 2}  # fmt: skip
