@@ -49,7 +49,7 @@ import numpy as np
 
 from engine._jit import njit
 from engine.core import layout as L
-from engine.core.fastmath import sincos
+from engine.core.fastmath import sincos, sincos_near_zero
 
 TWO_PI = 2.0 * math.pi
 
@@ -180,9 +180,14 @@ def control(s: np.ndarray, vp: np.ndarray, p: np.ndarray, m: np.ndarray, dt_s: f
     """
     for c in range(W):
         phi, theta, psi = s[L.S_PHI * W + c], s[L.S_THETA * W + c], s[L.S_PSI * W + c]
-        sphi, cphi = sincos(phi)
-        sth, cth = sincos(theta)
-        spsi, cpsi = sincos(psi)
+        if W == 1:  # a single flight's scalar code: the branch near zero
+            sphi, cphi = sincos_near_zero(phi)
+            sth, cth = sincos_near_zero(theta)
+            spsi, cpsi = sincos_near_zero(psi)
+        else:  # lanes: branch-free, vectorised
+            sphi, cphi = sincos(phi)
+            sth, cth = sincos(theta)
+            spsi, cpsi = sincos(psi)
         u, v, w = s[L.S_U * W + c], s[L.S_V * W + c], s[L.S_W * W + c]
         x, y, z = s[L.S_X * W + c], s[L.S_Y * W + c], s[L.S_Z * W + c]
         vn = (

@@ -19,7 +19,7 @@ import numpy as np
 from engine._jit import njit
 from engine.core import layout as L
 from engine.core.battery import EXHAUSTED_MARGIN_AH, open_circuit_voltage, solve_current
-from engine.core.fastmath import fma, sincos
+from engine.core.fastmath import fma, sincos, sincos_near_zero
 from engine.core.rotor import forward_flight_corrections, motor_efficiency
 
 #: Rows of :func:`derivatives`'s ``trig`` scratch: sin and cos of roll, pitch and yaw.
@@ -70,9 +70,9 @@ def derivatives(s: np.ndarray, vp: np.ndarray, cmd: np.ndarray, out: np.ndarray,
         u, v, w = s[L.S_U * W + c], s[L.S_V * W + c], s[L.S_W * W + c]
         p, q, r = s[L.S_P * W + c], s[L.S_Q * W + c], s[L.S_R * W + c]
         if W == 1:  # a single flight
-            sphi, cphi = sincos(s[L.S_PHI])
-            sth, cth = sincos(s[L.S_THETA])
-            spsi, cpsi = sincos(s[L.S_PSI])
+            sphi, cphi = sincos_near_zero(s[L.S_PHI])
+            sth, cth = sincos_near_zero(s[L.S_THETA])
+            spsi, cpsi = sincos_near_zero(s[L.S_PSI])
         else:  # lanes: from the loop above (the loop vectoriser widened its polynomials)
             sphi, cphi, sth, cth = trig[c], trig[W + c], trig[2 * W + c], trig[3 * W + c]
             spsi, cpsi = trig[4 * W + c], trig[5 * W + c]

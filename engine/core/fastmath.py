@@ -85,19 +85,41 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 
 
 @njit
-def sincos(x: float) -> tuple[float, float]:
-    """(sin x, cos x) without library calls."""
-    k = np.floor(fma(x, _TWO_OVER_PI, 0.5))  # a float: math.floor would make an int64
-    r = fma(-k, _PIO2_LO, fma(-k, _PIO2_HI, x))
+def _sincos_reduced(r: float) -> tuple[float, float]:
+    """(sin r, cos r) for |r| <= pi/4: the polynomials of :func:`sincos`."""
     z = r * r
     ps = fma(z, fma(z, fma(z, fma(z, fma(z, _S6, _S5), _S4), _S3), _S2), _S1)
     pc = fma(z, fma(z, fma(z, fma(z, fma(z, _C6, _C5), _C4), _C3), _C2), _C1)
-    s = fma(r * z, ps, r)
-    c = fma(z * z, pc, fma(-0.5, z, 1.0))
+    return fma(r * z, ps, r), fma(z * z, pc, fma(-0.5, z, 1.0))
+
+
+@njit
+def sincos(x: float) -> tuple[float, float]:
+    """(sin x, cos x) without library calls or branches (the lanes' loops vectorise it)."""
+    k = np.floor(fma(x, _TWO_OVER_PI, 0.5))  # a float: math.floor would make an int64
+    r = fma(-k, _PIO2_LO, fma(-k, _PIO2_HI, x))
+    s, c = _sincos_reduced(r)
     q = k - 4.0 * np.floor(k * 0.25)  # quadrant 0..3
     sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
     cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
     return sin_x, cos_x
+
+
+#: Below this |x|, :func:`sincos_near_zero` skips the reduction: x (2 / pi) + 0.5 then lies in
+#: (0.003, 0.997), so :func:`sincos`'s k is 0, its r is x exactly (-0 * c + x) and its
+#: quadrant 0: the same two numbers. (pi / 4 = 0.7854; the margin keeps the rounded sum < 1.)
+NEAR_ZERO = 0.78
+
+
+@njit
+def sincos_near_zero(x: float) -> tuple[float, float]:
+    """:func:`sincos`, the same numbers, with a branch that skips the argument reduction near
+    zero (roll and pitch in flight, the yaw on legs near north): for a single lane's scalar
+    code, where the branch is predicted. In a loop over lanes a branch would stop the
+    vectoriser, or be made a select that computes both sides: use :func:`sincos` there."""
+    if abs(x) < NEAR_ZERO:
+        return _sincos_reduced(x)
+    return sincos(x)
 
 
 _INV_FACTORIAL = (1.0, 1.0, 1.0 / 2.0, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0,

@@ -17,12 +17,14 @@ from engine._jit import njit
 from engine.core.fastmath import (
     _ROUND_MAGIC,
     HAS_FMA,
+    NEAR_ZERO,
     _fma_llvm,
     _fma_plain,
     _scale_by_magic,
     exp_neg,
     fma,
     sincos,
+    sincos_near_zero,
 )
 
 
@@ -40,6 +42,26 @@ def test_sincos_at_the_quadrant_edges() -> None:
         for x in (k * math.pi / 4, k * math.pi / 2, k * math.pi / 2 + 1e-12):
             s, c = sincos(x)
             assert abs(s - math.sin(x)) < 5e-16 and abs(c - math.cos(x)) < 5e-16
+
+
+def _bits(pair: tuple[float, float]) -> tuple[int, int]:
+    return tuple(int(np.float64(v).view(np.uint64)) for v in pair)  # type: ignore[return-value]
+
+
+def test_sincos_near_zero_gives_sincos_bit_for_bit() -> None:
+    # Every float within 64 ulps of the threshold on both sides, a dense grid over (-4, 4)
+    # (the attitude's range, the yaw's quadrants), signed zeros, and far angles.
+    edge = [float(v) for t in (NEAR_ZERO, -NEAR_ZERO)
+            for v in np.nextafter(t, np.inf) + np.arange(-64, 65) * np.spacing(t)]  # fmt: skip
+    grid = [*np.linspace(-4.0, 4.0, 20_001), 0.0, -0.0, 1e-300, -1e-300, 1e3, -1e4]
+    for x in edge + grid:
+        assert _bits(sincos_near_zero(float(x))) == _bits(sincos(float(x))), x
+
+
+@settings(deadline=None, max_examples=500)
+@given(st.floats(min_value=-20.0, max_value=20.0, allow_nan=False))
+def test_sincos_near_zero_is_sincos(x: float) -> None:
+    assert _bits(sincos_near_zero(x)) == _bits(sincos(x))
 
 
 def test_exp_neg_relative_error_over_its_range() -> None:
