@@ -10,14 +10,15 @@ one ``vfmadd`` each), in CPU time, best of ``--repeats``:
   the core's clock. ``clock_ghz`` is 4 / ``chain_ns``, taking Zen 3's fma latency of 4 cycles
   from the published instruction tables (an estimate, not a reading of the clock: the KVM
   guest has no counters, and ``/proc/cpuinfo`` prints the nominal 2.45 GHz whatever the host
-  boosts to);
+  boosts to; on a CPU without FMA, ``fma`` is a multiply and an add, and the estimate does not
+  apply);
 * ``spread_ns``: eight independent chains in one loop: the core's fma throughput per
   operation (two pipes, eight chains of latency 4: half a cycle each at best), which a busy
   sibling thread on the host would share.
 
 Beside a benchmark's figures, a probe slower than its usual value says the machine, not the
 code, was slower then. ``python tests/benchmarks/probe.py [--json]``; ``targets.py`` runs it
-at the start of every round.
+before and after every round.
 """
 
 from __future__ import annotations

@@ -15,7 +15,8 @@ and ``probe.py --json`` before and after them: the core's speed on a loop that n
 machine or the code was slower.
 
 It prints a table (or ``--json``): every figure of every round against its target, how many
-rounds met it, and the load averages around each round. Run ``python
+rounds met it and how many met all six, and the load averages and the probe's clock around each
+round. Run ``python
 tests/benchmarks/targets.py [--rounds 3] [--json]``. A fresh clone's first ``serve``, with no
 ``__pycache__`` either, is ``tests/benchmarks/fresh_serve.sh``.
 """
