@@ -35,9 +35,10 @@ from engine.api import FAST_OPTIONS, SimOptions, simulate
 from engine.presets import M690A
 from engine.reference import LONG_SURVEY
 
-#: The functions ``--profile`` reports (by name; the noise draws are a comprehension).
-PROFILED = ("fly", "<listcomp>", "<genexpr>", "stack", "dryden_ned", "waypoint_passes",
-            "pass_indices", "copy", "simulate")  # fmt: skip
+#: The functions ``--profile`` reports, by name (the flight kernel is ``lanes_kernel``'s closure
+#: ``kernel``, the seeded noise draws ``standard_normal_fill``).
+PROFILED = ("fly", "kernel", "<listcomp>", "<genexpr>", "stack", "standard_normal_fill",
+            "dryden_ned", "waypoint_passes", "pass_indices", "copy", "simulate")  # fmt: skip
 
 
 def _run(options: SimOptions) -> None:
