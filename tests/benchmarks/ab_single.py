@@ -37,7 +37,7 @@ from engine.reference import LONG_SURVEY
 
 #: The functions ``--profile`` reports, by name (the flight kernel is ``lanes_kernel``'s closure
 #: ``kernel``, the seeded noise draws ``standard_normal_fill``).
-PROFILED = ("fly", "kernel", "<listcomp>", "<genexpr>", "stack", "standard_normal_fill",
+PROFILED = ("kernel", "<genexpr>", "stack", "standard_normal_fill",
             "dryden_ned", "waypoint_passes", "pass_indices", "copy", "simulate")  # fmt: skip
 
 
